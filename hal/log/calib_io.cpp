@@ -1,0 +1,212 @@
+// calib.yml and meta.yml through cv::FileStorage. FileStorage returns 0 or "" for a missing key, so
+// every key is checked for presence and type before it is trusted.
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/core.hpp>
+
+#include "hal/log/stereo_log.h"
+#include "hal/log/text_io.h"
+
+namespace dub4::hal {
+namespace {
+
+bool read_number(const cv::FileNode& node, double& out) {
+  if (!node.isInt() && !node.isReal()) return false;
+  out = node.real();
+  return std::isfinite(out);
+}
+
+bool read_int(const cv::FileNode& node, int& out) {
+  if (!node.isInt()) return false;
+  out = int(node);
+  return true;
+}
+
+bool read_string(const cv::FileNode& node, std::string& out) {
+  if (!node.isString()) return false;
+  out = node.string();
+  return true;
+}
+
+bool read_numbers(const cv::FileNode& node, std::vector<double>& out) {
+  if (!node.isSeq()) return false;
+  out.clear();
+  for (const cv::FileNode& item : node) {
+    double v;
+    if (!read_number(item, v)) return false;
+    out.push_back(v);
+  }
+  return true;
+}
+
+bool read_matrix(const cv::FileNode& node, int rows, int cols, cv::Mat& out) {
+  if (!node.isMap()) return false;  // an opencv-matrix is a map of rows, cols, dt, data
+  cv::Mat m;
+  node >> m;
+  if (m.rows != rows || m.cols != cols || m.channels() != 1) return false;
+  m.convertTo(out, CV_64F);
+  return cv::checkRange(out);
+}
+
+bool single_line(const std::string& s) { return s.find_first_of("\r\n") == std::string::npos; }
+
+// What both reading and writing require of meta, so the writer never makes a log the reader rejects.
+const char* validate_meta(const LogMeta& m) {
+  for (const std::string* s : {&m.condition, &m.route, &m.source, &m.params_hash})
+    if (!single_line(*s)) return "text fields must be single-line";
+  if (m.lateral_s.size() != m.lateral_offset.size()) return "lateral_s and lateral_offset differ in length";
+  for (double v : m.lateral_s) if (!std::isfinite(v)) return "lateral_s not finite";
+  for (double v : m.lateral_offset) if (!std::isfinite(v)) return "lateral_offset not finite";
+  if (std::adjacent_find(m.lateral_s.begin(), m.lateral_s.end(), std::greater_equal<double>()) != m.lateral_s.end())
+    return "lateral_s must be strictly increasing";
+  return nullptr;
+}
+
+// FileStorage cannot write to a path we control errors for, so it writes to memory and we write the file.
+Status write_yaml(const std::string& path, cv::FileStorage& fs) {
+  const std::string text = fs.releaseAndGetString();
+  return write_file(path, text.data(), text.size());
+}
+
+cv::FileStorage memory_yaml_writer() {
+  return cv::FileStorage(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+}
+
+// cv::FileStorage reports malformed YAML (and some write failures) by throwing.
+template <typename Fn>
+Status yaml_guarded(const std::string& path, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const cv::Exception& e) {
+    return Status::error("%s: YAML error: %s", path.c_str(), e.err.c_str());
+  }
+}
+
+Status open_yaml(const std::string& path, cv::FileStorage& fs) {
+  if (!std::filesystem::is_regular_file(path)) return Status::error("%s: missing", path.c_str());
+  if (!fs.open(path, cv::FileStorage::READ)) return Status::error("%s: cannot open", path.c_str());
+  return Status::success();
+}
+
+Status parse_calib(const std::string& path, const cv::FileStorage& fs, StereoCalib& out) {
+  auto fail = [&](const char* what) { return Status::error("%s: %s", path.c_str(), what); };
+  StereoCalib c;
+  if (!read_int(fs["image_width"], c.width) || !read_int(fs["image_height"], c.height))
+    return fail("image_width and image_height must be integers");
+  cv::Mat K, T;
+  if (!read_matrix(fs["K"], 3, 3, K)) return fail("K must be a finite 3x3 opencv-matrix");
+  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 || K.at<double>(2, 1) != 0 ||
+      K.at<double>(2, 2) != 1)
+    return fail("K must be [fx 0 cx; 0 fy cy; 0 0 1]");
+  c.fx = K.at<double>(0, 0);
+  c.fy = K.at<double>(1, 1);
+  c.cx = K.at<double>(0, 2);
+  c.cy = K.at<double>(1, 2);
+  if (!read_number(fs["baseline"], c.baseline)) return fail("baseline must be a number (metres)");
+  if (!read_matrix(fs["T_vehicle_camera"], 4, 4, T)) return fail("T_vehicle_camera must be a finite 4x4 opencv-matrix");
+  if (T.at<double>(3, 0) != 0 || T.at<double>(3, 1) != 0 || T.at<double>(3, 2) != 0 || T.at<double>(3, 3) != 1)
+    return fail("T_vehicle_camera bottom row must be 0 0 0 1");
+  for (int r = 0; r < 4; ++r)
+    for (int col = 0; col < 4; ++col) c.T_vehicle_camera.matrix()(r, col) = T.at<double>(r, col);
+  std::vector<double> wavelengths;
+  if (!read_numbers(fs["channel_wavelength_nm"], wavelengths) || wavelengths.size() != 3)
+    return fail("channel_wavelength_nm must be 3 numbers (R, G, B)");
+  std::copy(wavelengths.begin(), wavelengths.end(), c.channel_wavelength_nm.begin());
+  if (!read_number(fs["invariance_alpha"], c.invariance_alpha)) return fail("invariance_alpha must be a number");
+  if (const char* problem = validate_log_calib(c)) return fail(problem);
+  out = c;
+  return Status::success();
+}
+
+Status parse_meta(const std::string& path, const cv::FileStorage& fs, LogMeta& out) {
+  auto fail = [&](const char* what) { return Status::error("%s: %s", path.c_str(), what); };
+  LogMeta m;
+  if (!read_string(fs["condition"], m.condition)) return fail("condition must be a string");
+  // seed is written as a string because FileStorage integers are 32-bit.
+  std::string seed;
+  if (!read_string(fs["seed"], seed)) return fail("seed must be a quoted decimal string");
+  const auto [end, ec] = std::from_chars(seed.data(), seed.data() + seed.size(), m.seed);
+  if (ec != std::errc() || end != seed.data() + seed.size()) return fail("seed is not a 64-bit unsigned integer");
+  if (!read_int(fs["world"], m.world)) return fail("world must be an integer");
+  if (!read_string(fs["route"], m.route) || !read_string(fs["source"], m.source) ||
+      !read_string(fs["params_hash"], m.params_hash))
+    return fail("route, source and params_hash must be strings");
+  if (!read_numbers(fs["lateral_s"], m.lateral_s) || !read_numbers(fs["lateral_offset"], m.lateral_offset))
+    return fail("lateral_s and lateral_offset must be sequences of numbers");
+  if (const char* problem = validate_meta(m)) return fail(problem);
+  out = std::move(m);
+  return Status::success();
+}
+
+void write_numbers(cv::FileStorage& fs, const char* key, const std::vector<double>& values) {
+  fs << key << "[:";
+  for (double v : values) fs << v;
+  fs << "]";
+}
+
+}  // namespace
+
+const char* validate_log_calib(const StereoCalib& c) {
+  if (const char* problem = validate_calib(c)) return problem;
+  std::array<double, 3> l = c.channel_wavelength_nm;
+  std::sort(l.begin(), l.end());
+  if (!(l[0] < l[1] && l[1] < l[2])) return "channel wavelengths must be distinct";
+  const double alpha = invariance_alpha_from_wavelengths(l[0], l[1], l[2]);
+  if (!(std::abs(alpha - c.invariance_alpha) <= 1e-3))
+    return "invariance_alpha does not match channel_wavelength_nm (eq. 2.46)";
+  return nullptr;
+}
+
+Status read_calib(const std::string& path, StereoCalib& out) {
+  return yaml_guarded(path, [&] {
+    cv::FileStorage fs;
+    Status s = open_yaml(path, fs);
+    return s ? parse_calib(path, fs, out) : s;
+  });
+}
+
+Status read_meta(const std::string& path, LogMeta& out) {
+  return yaml_guarded(path, [&] {
+    cv::FileStorage fs;
+    Status s = open_yaml(path, fs);
+    return s ? parse_meta(path, fs, out) : s;
+  });
+}
+
+Status write_calib(const std::string& path, const StereoCalib& c) {
+  if (const char* problem = validate_log_calib(c)) return Status::error("%s: not written: %s", path.c_str(), problem);
+  return yaml_guarded(path, [&] {
+    cv::Mat T(4, 4, CV_64F);
+    for (int r = 0; r < 4; ++r)
+      for (int col = 0; col < 4; ++col) T.at<double>(r, col) = c.T_vehicle_camera.matrix()(r, col);
+    cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    cv::FileStorage fs = memory_yaml_writer();
+    fs << "image_width" << c.width << "image_height" << c.height << "K" << K << "baseline" << c.baseline;
+    fs << "T_vehicle_camera" << T;
+    write_numbers(fs, "channel_wavelength_nm", {c.channel_wavelength_nm.begin(), c.channel_wavelength_nm.end()});
+    fs << "invariance_alpha" << c.invariance_alpha;
+    return write_yaml(path, fs);
+  });
+}
+
+Status write_meta(const std::string& path, const LogMeta& m) {
+  if (const char* problem = validate_meta(m)) return Status::error("%s: not written: %s", path.c_str(), problem);
+  return yaml_guarded(path, [&] {
+    cv::FileStorage fs = memory_yaml_writer();
+    // cv::write, not operator<<: the latter takes a value starting with '[' or '{' for a structure.
+    cv::write(fs, "condition", m.condition);
+    cv::write(fs, "seed", std::to_string(m.seed));
+    cv::write(fs, "world", m.world);
+    cv::write(fs, "route", m.route);
+    cv::write(fs, "source", m.source);
+    cv::write(fs, "params_hash", m.params_hash);
+    write_numbers(fs, "lateral_s", m.lateral_s);
+    write_numbers(fs, "lateral_offset", m.lateral_offset);
+    return write_yaml(path, fs);
+  });
+}
+
+}  // namespace dub4::hal

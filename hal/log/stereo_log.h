@@ -1,0 +1,114 @@
+#pragma once
+// The stereo log on disk (docs/LOG_FORMAT.md):
+//   DIR/calib.yml  DIR/meta.yml  DIR/times.txt  [DIR/groundtruth.txt]
+//   DIR/left/NNNNNN.ppm|pgm|png  DIR/right/NNNNNN.ppm|pgm|png
+// Reading fills caller-owned, preallocated buffers; every error names the file and what is wrong.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/camera/stereo_calib.h"
+#include "core/image/image_view.h"
+#include "hal/log/status.h"
+
+namespace dub4::hal {
+
+// What a log says about itself: how it was made. Free text fields are single-line.
+struct LogMeta {
+  std::string condition = "unknown";  // e.g. overcast, night; "real" for imported data
+  std::uint64_t seed = 0;             // traverse seed (sim)
+  int world = 0;                      // world id (sim)
+  std::string route = "";             // route name, e.g. town-loop-1000m, kitti-excerpt
+  std::string source = "";            // generator and version, or import source path
+  std::string params_hash = "";       // hash of every parameter that produced the log (render cache key)
+  // Lateral offset profile: knots (arc length s metres, offset metres, + = right of lane centre).
+  std::vector<double> lateral_s, lateral_offset;
+};
+
+// Decodes an image file of another format (PNG, in host tools) into a caller-owned buffer.
+// Must fill `out` (already sized to the log's image size, 1 or 3 channels) or return an error.
+class ImageDecoder {
+ public:
+  virtual ~ImageDecoder() = default;
+  virtual bool handles(const std::string& path) const = 0;
+  // Reports the file's size and channels (1 gray, 3 RGB) without decoding pixels.
+  virtual Status probe(const std::string& path, int& width, int& height, int& channels) const = 0;
+  virtual Status decode(const std::string& path, ImageU8 out) const = 0;
+};
+
+class StereoLogReader {
+ public:
+  // Reads calib.yml, meta.yml, times.txt, groundtruth.txt (if present) and lists frames; checks that
+  // left/ and right/ hold the same frames and that the first image matches calib's size.
+  // `png` may be null (pod); then PNG frames are an error.
+  static Status open(const std::string& dir, StereoLogReader& out, const ImageDecoder* png = nullptr);
+
+  int frame_count() const { return int(times_.size()); }
+  int channels() const { return channels_; }  // 1 or 3, of the image files
+  const StereoCalib& calib() const { return calib_; }
+  const LogMeta& meta() const { return meta_; }
+  double time(int i) const { return times_[i]; }
+  bool has_ground_truth() const { return !gt_.empty(); }
+  const Eigen::Isometry3d& ground_truth(int i) const { return gt_[i]; }  // T_world_vehicle at frame i
+  const std::string& dir() const { return dir_; }
+
+  // Fills left and right (each width x height x channels(), caller-owned). No allocation for PPM/PGM.
+  Status read_frame(int i, ImageU8 left, ImageU8 right) const;
+
+ private:
+  std::string dir_;
+  StereoCalib calib_;
+  LogMeta meta_;
+  int channels_ = 0;
+  std::vector<double> times_;
+  std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> gt_;
+  std::vector<std::string> left_paths_, right_paths_;
+  const ImageDecoder* png_ = nullptr;
+};
+
+// Writes a log into DIR.partial and renames it to DIR only on commit(), so a crash or error never
+// leaves a half log under the final name. An existing DIR is replaced only at commit.
+// Any error from open, write_frame or commit aborts the log: DIR.partial is removed, DIR untouched.
+class StereoLogWriter {
+ public:
+  ~StereoLogWriter();  // removes DIR.partial if not committed
+  Status open(const std::string& dir, const StereoCalib& calib, const LogMeta& meta);
+  // Images are width x height, 1 channel (written PGM) or 3 (written PPM). T_world_vehicle optional.
+  Status write_frame(double time, ConstImageU8 left, ConstImageU8 right,
+                     const Eigen::Isometry3d* T_world_vehicle = nullptr);
+  Status commit();
+  int frames_written() const { return frames_; }
+
+ private:
+  std::string dir_, partial_;
+  StereoCalib calib_;
+  LogMeta meta_;
+  int frames_ = 0;
+  int channels_ = 0;  // of the first frame; every frame must match
+  bool open_ = false, any_gt_ = false, all_gt_ = true;
+  std::vector<double> times_;
+  std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> gt_;
+
+  void abort();  // removes DIR.partial; the writer must be opened again
+};
+
+// validate_calib, plus invariance_alpha agreeing with eq. 2.46 for the wavelengths (within 1e-3):
+// a calibration whose alpha belongs to another camera must not pass. nullptr if usable.
+const char* validate_log_calib(const StereoCalib& calib);
+
+// times.txt: one time in seconds per line, strictly increasing. Errors name file:line.
+Status read_times(const std::string& path, std::vector<double>& out);
+
+// The frame files of one camera directory: every visible entry is NNNNNN.ppm, .pgm or .png, numbered
+// contiguously from 000000; `out` holds their paths in frame order. PNG is an error without `png`.
+Status list_frame_files(const std::string& dir, const ImageDecoder* png, std::vector<std::string>& out);
+
+// calib.yml and meta.yml alone (OpenCV FileStorage YAML).
+Status read_calib(const std::string& path, StereoCalib& out);
+Status write_calib(const std::string& path, const StereoCalib& calib);
+Status read_meta(const std::string& path, LogMeta& out);
+Status write_meta(const std::string& path, const LogMeta& meta);
+
+}  // namespace dub4::hal

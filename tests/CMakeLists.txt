@@ -1,0 +1,19 @@
+include(GoogleTest)
+# One test binary per area; DUB4_SOURCE_DIR and DUB4_SHARED_DIR tell tests where fixtures are.
+function(dub4_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main dub4_warnings)
+  target_compile_definitions(${name} PRIVATE
+    DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DUB4_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp)
+target_link_libraries(test_core PRIVATE dub4_core)
+
+dub4_test(test_hal hal/test_stereo_log.cpp hal/test_log_writer.cpp hal/test_kitti_import.cpp)
+target_link_libraries(test_hal PRIVATE dub4_hal dub4_host)
+
+dub4_test(test_sim sim/test_sim_determinism.cpp sim/test_sim_projection.cpp sim/test_sim_conditions.cpp sim/test_sim_shadow_invariance.cpp)
+target_link_libraries(test_sim PRIVATE dub4_sim dub4_host)

@@ -1,0 +1,9 @@
+# Host programs. They reuse core, hal and mapstore; host-only helpers (PNG) live in tools/common.
+add_subdirectory(common)
+add_subdirectory(sim)
+
+add_executable(dub4-sim sim_main.cpp)
+target_link_libraries(dub4-sim PRIVATE dub4_sim dub4_host dub4_warnings Threads::Threads)
+
+add_executable(dub4-import import_main.cpp)
+target_link_libraries(dub4-import PRIVATE dub4_host dub4_hal dub4_warnings)
