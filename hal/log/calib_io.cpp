@@ -1,11 +1,13 @@
 // calib.yml and meta.yml through cv::FileStorage. FileStorage returns 0 or "" for a missing key, so
 // every key is checked for presence and type before it is trusted.
+#include <Eigen/Core>  // before opencv2/core/eigen.hpp, which needs it
 #include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
 
 #include "hal/log/stereo_log.h"
 #include "hal/log/text_io.h"
@@ -58,14 +60,16 @@ const char* validate_meta(const LogMeta& m) {
   for (const std::string* s : {&m.condition, &m.route, &m.source, &m.params_hash})
     if (!single_line(*s)) return "text fields must be single-line";
   if (m.lateral_s.size() != m.lateral_offset.size()) return "lateral_s and lateral_offset differ in length";
-  for (double v : m.lateral_s) if (!std::isfinite(v)) return "lateral_s not finite";
-  for (double v : m.lateral_offset) if (!std::isfinite(v)) return "lateral_offset not finite";
+  for (const std::vector<double>* knots : {&m.lateral_s, &m.lateral_offset})
+    for (double v : *knots)
+      if (!std::isfinite(v)) return "lateral profile not finite";
   if (std::adjacent_find(m.lateral_s.begin(), m.lateral_s.end(), std::greater_equal<double>()) != m.lateral_s.end())
     return "lateral_s must be strictly increasing";
   return nullptr;
 }
 
-// FileStorage cannot write to a path we control errors for, so it writes to memory and we write the file.
+// FileStorage does not report a failed write (a full disk), so it writes to memory and write_file
+// writes the file, checking every step.
 Status write_yaml(const std::string& path, cv::FileStorage& fs) {
   const std::string text = fs.releaseAndGetString();
   return write_file(path, text.data(), text.size());
@@ -109,8 +113,7 @@ Status parse_calib(const std::string& path, const cv::FileStorage& fs, StereoCal
   if (!read_matrix(fs["T_vehicle_camera"], 4, 4, T)) return fail("T_vehicle_camera must be a finite 4x4 opencv-matrix");
   if (T.at<double>(3, 0) != 0 || T.at<double>(3, 1) != 0 || T.at<double>(3, 2) != 0 || T.at<double>(3, 3) != 1)
     return fail("T_vehicle_camera bottom row must be 0 0 0 1");
-  for (int r = 0; r < 4; ++r)
-    for (int col = 0; col < 4; ++col) c.T_vehicle_camera.matrix()(r, col) = T.at<double>(r, col);
+  cv::cv2eigen(T, c.T_vehicle_camera.matrix());
   std::vector<double> wavelengths;
   if (!read_numbers(fs["channel_wavelength_nm"], wavelengths) || wavelengths.size() != 3)
     return fail("channel_wavelength_nm must be 3 numbers (R, G, B)");
@@ -179,9 +182,8 @@ Status read_meta(const std::string& path, LogMeta& out) {
 Status write_calib(const std::string& path, const StereoCalib& c) {
   if (const char* problem = validate_log_calib(c)) return Status::error("%s: not written: %s", path.c_str(), problem);
   return yaml_guarded(path, [&] {
-    cv::Mat T(4, 4, CV_64F);
-    for (int r = 0; r < 4; ++r)
-      for (int col = 0; col < 4; ++col) T.at<double>(r, col) = c.T_vehicle_camera.matrix()(r, col);
+    cv::Mat T;
+    cv::eigen2cv(c.T_vehicle_camera.matrix(), T);
     cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
     cv::FileStorage fs = memory_yaml_writer();
     fs << "image_width" << c.width << "image_height" << c.height << "K" << K << "baseline" << c.baseline;

@@ -1,12 +1,12 @@
 #include "hal/log/pnm_io.h"
 
-#include "hal/log/text_io.h"
-
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
+
+#include "hal/log/text_io.h"
 
 namespace dub4::hal {
 namespace {

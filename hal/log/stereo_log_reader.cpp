@@ -61,10 +61,10 @@ Status check_shape(const std::string& path, int width, int height, int channels,
   return Status::success();
 }
 
-// Checks the header against calib; then, if `out` is given, decodes into it (no allocation for PPM/PGM).
-Status read_image(const std::string& path, const ImageDecoder* png, const StereoCalib& calib, int& channels,
-                  const ImageU8* out) {
-  const int expected_channels = out ? out->channels : 0;
+// Checks the header against calib (and `expected_channels` unless 0), reporting the file's channels;
+// then, if `out` is given, decodes into it (no allocation for PPM/PGM).
+Status read_image(const std::string& path, const ImageDecoder* png, const StereoCalib& calib, int expected_channels,
+                  int& channels, const ImageU8* out) {
   int width = 0, height = 0;
   if (png && png->handles(path)) {
     Status s = png->probe(path, width, height, channels);
@@ -132,18 +132,15 @@ Status StereoLogReader::open(const std::string& dir, StereoLogReader& out, const
   if (s) s = list_frame_files((root / "right").string(), png, r.right_paths_);
   if (!s) return s;
   if (r.times_.empty()) return Status::error("%s: no frames", (root / "times.txt").c_str());
-  for (const auto* side : {&r.left_paths_, &r.right_paths_})
-    if (side->size() != r.times_.size())
-      return Status::error("%s: %zu frames, but times.txt has %zu", fs::path(side->front()).parent_path().c_str(),
-                           side->size(), r.times_.size());
+  if (r.left_paths_.size() != r.times_.size() || r.right_paths_.size() != r.times_.size())
+    return Status::error("%s: left/ has %zu frames, right/ %zu, times.txt %zu", dir.c_str(), r.left_paths_.size(),
+                         r.right_paths_.size(), r.times_.size());
   const fs::path gt_path = root / "groundtruth.txt";
   if (fs::exists(gt_path) && !(s = read_groundtruth(gt_path.string(), r.times_, r.gt_))) return s;
+  // The first pair stands for the log: later frames are checked as they are read.
   int right_channels = 0;
-  if (!(s = read_image(r.left_paths_[0], png, r.calib_, r.channels_, nullptr))) return s;
-  if (!(s = read_image(r.right_paths_[0], png, r.calib_, right_channels, nullptr))) return s;
-  if (right_channels != r.channels_)
-    return Status::error("%s: %d channels, but the left image has %d", r.right_paths_[0].c_str(), right_channels,
-                         r.channels_);
+  if (!(s = read_image(r.left_paths_[0], png, r.calib_, 0, r.channels_, nullptr))) return s;
+  if (!(s = read_image(r.right_paths_[0], png, r.calib_, r.channels_, right_channels, nullptr))) return s;
   out = std::move(r);
   return Status::success();
 }
@@ -158,7 +155,7 @@ Status StereoLogReader::read_frame(int i, ImageU8 left, ImageU8 right) const {
       return Status::error("%s: buffer is %dx%d, calib says %dx%d", path.c_str(), out->width, out->height,
                            calib_.width, calib_.height);
     int channels = 0;
-    Status s = read_image(path, png_, calib_, channels, out);
+    Status s = read_image(path, png_, calib_, out->channels, channels, out);
     if (!s) return s;
   }
   return Status::success();

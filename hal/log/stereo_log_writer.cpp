@@ -65,8 +65,6 @@ Status StereoLogWriter::open(const std::string& dir, const StereoCalib& calib, c
   std::string d = dir;
   while (d.size() > 1 && d.back() == '/') d.pop_back();
   if (d.empty() || d == "/") return Status::error("log directory name '%s' is not usable", dir.c_str());
-  if (const char* problem = validate_log_calib(calib))
-    return Status::error("%s: calibration not usable: %s", d.c_str(), problem);
   dir_ = d;
   partial_ = d + ".partial";
   calib_ = calib;
@@ -86,6 +84,7 @@ Status StereoLogWriter::open(const std::string& dir, const StereoCalib& calib, c
     return s;
   }
   open_ = true;
+  // write_calib refuses a calibration the reader would reject.
   Status s = write_calib(partial_ + "/calib.yml", calib_);
   if (s) s = write_meta(partial_ + "/meta.yml", meta_);
   if (!s) abort();

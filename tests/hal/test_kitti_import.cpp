@@ -179,6 +179,13 @@ TEST(KittiImport, ReadsKittiOwnLayoutAndTimes) {
   EXPECT_DOUBLE_EQ(reader.calib().baseline, 0.5);
   EXPECT_DOUBLE_EQ(reader.time(1), 0.205);
   EXPECT_FALSE(reader.has_ground_truth());
+
+  // Bare lines, as in the excerpt: the first two are P0 and P1, a third must not replace P1.
+  write_text(kitti + "/calib.txt",
+             "20 0 12 0 0 20 8 0 0 0 1 0\n20 0 12 -8 0 20 8 0 0 0 1 0\n20 0 12 -30 0 20 8 0 0 0 1 0\n");
+  ASSERT_TRUE(host::import_kitti(kitti, out).ok);
+  ASSERT_TRUE(hal::StereoLogReader::open(out, reader).ok);
+  EXPECT_DOUBLE_EQ(reader.calib().baseline, 0.4);
 }
 
 TEST(KittiImport, BadInputsNameTheirFile) {

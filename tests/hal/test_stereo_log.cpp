@@ -173,7 +173,7 @@ TEST(StereoLog, TimesMustMatchFramesAndIncrease) {
   write_test_log(dir, 3, 1, false);
   const std::string good = read_text(times);
   write_text(times, good + "101.0\n");
-  EXPECT_TRUE(fails_with(open_log(dir), {"3 frames, but times.txt has 4"}));
+  EXPECT_TRUE(fails_with(open_log(dir), {"left/ has 3 frames, right/ 3, times.txt 4"}));
   write_text(times, "0.0\n0.2\n0.1\n");
   EXPECT_TRUE(fails_with(open_log(dir), {"times.txt:3", "not after"}));
   write_text(times, "0.0\n0.1 0.2\n0.3\n");

@@ -19,19 +19,22 @@ using Poses = std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Iso
 constexpr double kCameraHeightM = 1.65;
 
 // P0 and P1, the rectified left and right projection matrices, 3x4 row-major. Lines may be labelled
-// ("P0: ...", as KITTI ships them; other labels are ignored) or bare, when the first two are P0, P1.
+// ("P0: ...", as KITTI ships them; other labels are ignored) or bare, numbered P0, P1, ... in order.
 Status read_kitti_calib(const std::string& path, double (&P0)[12], double (&P1)[12]) {
   bool have_p0 = false, have_p1 = false;
   int bare_lines = 0;
   Status s = hal::for_each_data_line(path, [&](int line, const std::string& text) {
     const auto colon = text.find(':');
-    std::string label = colon == std::string::npos ? (bare_lines++ == 0 ? "P0" : "P1") : text.substr(0, colon);
-    const std::string numbers = colon == std::string::npos ? text : text.substr(colon + 1);
+    const bool bare = colon == std::string::npos;
+    std::string label = bare ? "" : text.substr(0, colon);
     label.erase(0, label.find_first_not_of(" \t"));
-    if (label != "P0" && label != "P1") return Status::success();
-    if (!hal::parse_numbers(numbers, label == "P0" ? P0 : P1, 12))
-      return Status::error("%s:%d: %s must be 12 numbers", path.c_str(), line, label.c_str());
-    (label == "P0" ? have_p0 : have_p1) = true;
+    const bool is_p0 = bare ? bare_lines == 0 : label == "P0";
+    const bool is_p1 = bare ? bare_lines == 1 : label == "P1";
+    bare_lines += bare;
+    if (!is_p0 && !is_p1) return Status::success();
+    if (!hal::parse_numbers(bare ? text : text.substr(colon + 1), is_p0 ? P0 : P1, 12))
+      return Status::error("%s:%d: %s must be 12 numbers", path.c_str(), line, is_p0 ? "P0" : "P1");
+    (is_p0 ? have_p0 : have_p1) = true;
     return Status::success();
   });
   if (s && !(have_p0 && have_p1)) return Status::error("%s: needs both P0 and P1", path.c_str());

@@ -89,12 +89,13 @@ void CameraResponse::expose(int camera, int frame, const std::vector<Vec3>& rad,
     for (int x = 0; x < width_; ++x) {
       const std::size_t i = std::size_t(y) * width_ + x;
       const float v = vignette_[i] * X;
+      // One hash per pixel: 21 bits per channel, three 7-bit uniforms summed (Irwin-Hall, then scaled
+      // to unit variance): close enough to normal for sensor noise, and cheap.
+      const std::uint64_t h = mix64(key0 + i * 0x9E3779B97F4A7C15ull);
       for (int c = 0; c < 3; ++c) {
         const float s = std::min(4.0f, rad[i][c] * v);
-        // Approximately normal, unit variance: four uniform bytes summed (Irwin-Hall).
-        const std::uint64_t h = mix64(key0 + (i * 3 + c) * 0x9E3779B97F4A7C15ull);
-        const float g = (float(h & 255) + float((h >> 8) & 255) + float((h >> 16) & 255) + float((h >> 24) & 255) -
-                         510.0f) * (1.7320508f / 255.0f);
+        const std::uint32_t b = std::uint32_t(h >> (21 * c));
+        const float g = (float(b & 127) + float((b >> 7) & 127) + float((b >> 14) & 127) - 190.5f) * (2.0f / 127.0f);
         const float sigma = std::sqrt(std::max(0.0f, s) * shot_k + read_s * read_s);
         const float dn = 255.0f * (s + sigma * g) + 0.5f;
         row[x * 3 + c] = std::uint8_t(std::clamp(dn, 0.0f, 255.0f));

@@ -32,7 +32,7 @@ class CameraResponse {
   // Sensor: exposure, vignetting, noise, 8-bit quantisation into an RGB image.
   void expose(int camera, int frame, const std::vector<Eigen::Vector3f>& radiance, ImageU8 out) const;
 
-  static constexpr double kMinExposure = 2e-6, kMaxExposureNoGain = 6e-3, kMaxGain = 16;
+  static constexpr double kMinExposure = 2e-6, kMaxExposureNoGain = 6e-3, kMaxGain = 8;
 
  private:
   int width_, height_;

@@ -18,7 +18,7 @@ struct Condition {
   double horizon_glow = 0;     // dusk: warm glow towards the sun's azimuth (fraction of sky radiance)
   // Artificial light.
   bool street_lamps = false, headlights = false;
-  double lamp_intensity_cd = 3000, headlight_intensity_cd = 15000;
+  double lamp_intensity_cd = 1500, headlight_intensity_cd = 15000;
   // Atmosphere and surfaces.
   double fog_visibility_m = 0;  // meteorological visibility; 0 = none
   bool wet = false, rain_on_lens = false, snow = false, autumn = false;

@@ -75,8 +75,8 @@ Vec3 window_glass(const SurfaceContext& c, std::uint64_t key, SurfaceSample& out
 Vec3 facade(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, float fp, SurfaceSample& out) {
   const FacadeLayout& f = c.world.layouts[tri.layout];
   const float u = uv.x(), v = uv.y();
-  const std::uint64_t bkey = hash_combine(c.seed * 0 + tri.object, 0xFACull);
-  const Vec3 wall = c.tex.get(f.wall).sample(u, v, fp);
+  const std::uint64_t bkey = hash_combine(tri.object, 0xFACull);
+  const auto wall_at = [&] { return c.tex.get(f.wall).sample(u, v, fp); };
   if (v < 0.35f) return c.tex.get(TextureKind::Stone).sample(u, v, fp) * 0.7f;  // plinth
   if (f.curtain_glass) {
     const float pu = std::fmod(u, 1.5f), pv = std::fmod(v, f.floor_h);
@@ -98,7 +98,7 @@ Vec3 facade(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, float 
       if (bay_i % 3 == 1 && bay > 1.5f && bay < 2.5f && v < 2.3f) return f.door_colour;
       if (bay > 0.25f && bay < 3.75f && v > 0.6f && v < gf - 1.0f)
         return window_glass(c, hash_combine(bkey, std::uint64_t(bay_i) + 5000), out);
-      return wall;
+      return wall_at();
     }
     if (f.ground_floor == 2) {  // terrace: the same door and window every 5 m
       const float bay = std::fmod(u, 5.0f);
@@ -108,7 +108,7 @@ Vec3 facade(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, float 
         if (std::fabs(bay - 3.4f) < 0.03f || bay < 2.66f || bay > 4.14f || v > 2.34f) return kWhitePaint;
         return window_glass(c, hash_combine(bkey, std::uint64_t(u / 5.0f)), out);
       }
-      return wall;
+      return wall_at();
     }
   }
   // Upper floors (and plain ground floors): a regular grid of framed windows with sills.
@@ -127,7 +127,7 @@ Vec3 facade(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, float 
   }
   if (um > margin - 0.05f && um < margin + f.window_w + 0.05f && vl > f.sill - 0.08f && vl <= f.sill)
     return Vec3(0.55f, 0.53f, 0.5f);  // stone sill
-  return wall;
+  return wall_at();
 }
 
 }  // namespace

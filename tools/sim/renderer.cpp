@@ -64,6 +64,12 @@ StereoRenderer::StereoRenderer(const World& world, const Condition& condition, c
   if (cond_.headlights) L.headlight = spectrum(calib_, 4300, cond_.headlight_intensity_cd);
   if (cond_.street_lamps) L.interior = spectrum(calib_, 2700, 25.0);  // lit rooms seen through windows
   if (cond_.fog_visibility_m > 0) L.fog_beta = float(3.0 / cond_.fog_visibility_m);
+  sky_map_.resize(std::size_t(kSkyW) * kSkyH);
+  for (int y = 0; y < kSkyH; ++y)
+    for (int x = 0; x < kSkyW; ++x) {
+      const float up = float(y) / (kSkyH - 1), az = 2.0f * float(M_PI) * x / kSkyW, h = std::sqrt(1 - up * up);
+      sky_map_[std::size_t(y) * kSkyW + x] = sky_without_sun(Vec3(h * std::cos(az), h * std::sin(az), -up));
+    }
   if (cond_.sun_irradiance > 0 && cond_.sun_elevation_deg > 0)
     shadows_ = std::make_unique<SunShadows>(world_, sun_direction(cond_), hidden_flags_);
 }
@@ -87,6 +93,28 @@ PinholeCamera StereoRenderer::camera(int index, const Eigen::Isometry3d& T_world
 }
 
 Vec3 StereoRenderer::sky_radiance(const Vec3& dir) const {
+  // Baked sky (gradient, clouds, glow) from the lat-long map, plus the sun, which is too small to bake.
+  const float up = std::clamp(-dir.z(), 0.0f, 1.0f);
+  float az = std::atan2(dir.y(), dir.x()) * float(0.5 / M_PI);
+  if (az < 0) az += 1.0f;
+  const float fx = az * kSkyW, fy = up * (kSkyH - 1);
+  const int x0 = int(fx) % kSkyW, y0 = std::min(int(fy), kSkyH - 2), x1 = (x0 + 1) % kSkyW;
+  const float tx = fx - std::floor(fx), ty = fy - float(y0);
+  const Vec3* m = sky_map_.data();
+  const Vec3 a = m[y0 * kSkyW + x0] + tx * (m[y0 * kSkyW + x1] - m[y0 * kSkyW + x0]);
+  const Vec3 b = m[(y0 + 1) * kSkyW + x0] + tx * (m[(y0 + 1) * kSkyW + x1] - m[(y0 + 1) * kSkyW + x0]);
+  Vec3 r = a + ty * (b - a);
+  const Lights& L = *lights_;
+  if (cond_.clear_sky && L.sun.y() > 0) {
+    const float c = dir.dot(L.to_sun);
+    const float ang2 = 2.0f * std::max(0.0f, 1.0f - c);                    // ~ angle^2
+    if (ang2 < 2.2e-5f) r += L.sun * (1.0f / (float(M_PI) * 2.2e-5f));  // the disc: saturates
+    r += L.sun * (0.0004f / (ang2 + 0.004f));                             // aureole
+  }
+  return r;
+}
+
+Vec3 StereoRenderer::sky_without_sun(const Vec3& dir) const {
   const Lights& L = *lights_;
   const float up = std::max(0.0f, -dir.z());
   Vec3 r;
@@ -95,7 +123,7 @@ Vec3 StereoRenderer::sky_radiance(const Vec3& dir) const {
     const float k = 1.6f - 0.9f * std::sqrt(up);
     r = L.sky_colour.cwiseProduct(Vec3(0.75f + 0.35f * (1 - up), 0.95f, 1.15f)) * k;
     if (up > 0.02f) {
-      const float cl = fbm(dir.x() / up * 1.5f, dir.y() / up * 1.5f, 4, seed_ * 0 + 77);
+      const float cl = fbm(dir.x() / up * 1.5f, dir.y() / up * 1.5f, 4, seed_ + 77);
       const float cover = std::clamp((cl - 0.58f) * 5.0f, 0.0f, 1.0f);
       const Vec3 cloud = (L.sun * 0.25f + L.sky) / float(M_PI);
       r = r + cover * (cloud - r);
@@ -104,12 +132,6 @@ Vec3 StereoRenderer::sky_radiance(const Vec3& dir) const {
       Eigen::Vector2f h(dir.x(), dir.y()), s(L.to_sun.x(), L.to_sun.y());
       const float c = h.norm() > 1e-6f && s.norm() > 1e-6f ? h.normalized().dot(s.normalized()) : 0.0f;
       r += L.glow * std::exp(-up / 0.12f) * (0.3f + 0.7f * std::max(0.0f, c));
-    }
-    if (L.sun.y() > 0) {
-      const float c = dir.dot(L.to_sun);
-      const float ang2 = 2.0f * std::max(0.0f, 1.0f - c);  // ~ angle^2
-      if (ang2 < 2.2e-5f) r += L.sun * (1.0f / (float(M_PI) * 2.2e-5f));  // the disc: saturates
-      r += L.sun * (0.0004f / (ang2 + 0.004f));                             // aureole
     }
   } else {
     // Even cloud deck (CIE overcast): zenith about three times the horizon, with soft structure.
@@ -145,7 +167,7 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
         if (L.fog_beta > 0) sky = haze_air;
         rad[i] = sky;
         if (debug && cam_index == 0) {
-          debug->object[i] = kNoTriangle;
+          debug->object[i] = debug->triangle[i] = kNoTriangle;
           debug->sun_visibility[i] = 1;
           debug->depth[i] = 0;
         }
@@ -209,6 +231,7 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
       rad[i] = Lo * tr + haze_air * (1.0f - tr);
       if (debug && cam_index == 0) {
         debug->object[i] = tri.object;
+        debug->triangle[i] = t;
         debug->sun_visibility[i] = L.sun.y() > 0 ? sun_vis : 1.0f;
         debug->depth[i] = z;
       }
@@ -260,6 +283,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
   if (debug) {
     const std::size_t n = std::size_t(calib_.width) * calib_.height;
     debug->object.assign(n, kNoTriangle);
+    debug->triangle.assign(n, kNoTriangle);
     debug->sun_visibility.assign(n, 1.0f);
     debug->depth.assign(n, 0.0f);
   }

@@ -23,6 +23,7 @@ StereoCalib default_rig_calib();
 // What a test may want to know about the left image besides its pixels.
 struct FrameDebug {
   std::vector<std::uint32_t> object;    // object id per pixel, kNoTriangle for sky
+  std::vector<std::uint32_t> triangle;  // world triangle per pixel (gives the material), kNoTriangle for sky
   std::vector<float> sun_visibility;    // 0..1 per pixel (1 when there is no sun)
   std::vector<float> depth;             // camera z, metres (0 for sky)
 };
@@ -43,6 +44,7 @@ class StereoRenderer {
   void shade(int cam_index, const PinholeCamera& cam, const VisibilityBuffer& vis, std::vector<Eigen::Vector3f>& rad,
              const Eigen::Isometry3d& T_world_vehicle, FrameDebug* debug) const;
   Eigen::Vector3f sky_radiance(const Eigen::Vector3f& dir) const;
+  Eigen::Vector3f sky_without_sun(const Eigen::Vector3f& dir) const;  // exact, used to bake sky_map_
 
   const World& world_;
   Condition cond_;
@@ -54,6 +56,8 @@ class StereoRenderer {
   VisibilityBuffer vis_[2];
   std::vector<Eigen::Vector3f> radiance_[2];
   CameraResponse response_;
+  static constexpr int kSkyW = 1024, kSkyH = 256;  // lat-long sky: azimuth x sin(elevation)
+  std::vector<Eigen::Vector3f> sky_map_;
 };
 
 }  // namespace dub4::sim

@@ -25,19 +25,26 @@ void Texture::build_mips() {
 }
 
 Vec3 Texture::sample(float u, float v, float footprint_m) const {
-  const float texel0 = tile_m_ / float(levels_[0].size);
-  const float lod = footprint_m > texel0 ? std::log2(footprint_m / texel0) : 0.0f;
-  const int level = std::min(int(levels_.size()) - 1, int(lod));
+  // Mip level = floor(log2(footprint / texel)), read off the float's exponent (no log call per pixel).
+  const float ratio = footprint_m * float(levels_[0].size) / tile_m_;
+  int level = 0;
+  if (ratio > 1.0f) {
+    int e;
+    std::frexp(ratio, &e);
+    level = std::min(int(levels_.size()) - 1, e - 1);
+  }
   const Level& L = levels_[level];
-  const int n = L.size;
+  const int n = L.size, mask = n - 1;  // sizes are powers of two
   // Bilinear with wrap-around, texel centres at half-integers.
-  float x = u / tile_m_ * n - 0.5f, y = v / tile_m_ * n - 0.5f;
+  const float x = u / tile_m_ * float(n) - 0.5f, y = v / tile_m_ * float(n) - 0.5f;
   const float fx = std::floor(x), fy = std::floor(y);
   const float tx = x - fx, ty = y - fy;
-  const int x0 = ((int(fx) % n) + n) % n, y0 = ((int(fy) % n) + n) % n;
-  const int x1 = (x0 + 1) % n, y1 = (y0 + 1) % n;
-  const auto at = [&](int xx, int yy) -> const Vec3& { return L.texels[std::size_t(yy) * n + xx]; };
-  return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) + ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
+  const int x0 = int(fx) & mask, y0 = int(fy) & mask;
+  const int x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
+  const Vec3* t = L.texels.data();
+  const Vec3 top = t[y0 * n + x0] + tx * (t[y0 * n + x1] - t[y0 * n + x0]);
+  const Vec3 bottom = t[y1 * n + x0] + tx * (t[y1 * n + x1] - t[y1 * n + x0]);
+  return top + ty * (bottom - top);
 }
 
 namespace {

@@ -380,9 +380,9 @@ World build_world(const WorldParams& params) {
         if (changed) {
           add_building(w, mb, brng, s + width / 2, width, side, false);
         } else {
-          const std::uint32_t id = mb.add_object(ObjectKind::Hedge, Eigen::Vector3d(rp.p.x(), rp.p.y(), -0.7));
-          mb.material(Material::Hedge).object(id).flags(0);
           const Vec2d hp = rp.p + side * (kPavementOuter + 0.5) * rp.right;
+          const std::uint32_t id = mb.add_object(ObjectKind::Hedge, Eigen::Vector3d(hp.x(), hp.y(), -0.7));
+          mb.material(Material::Hedge).object(id).flags(0);
           mb.box(f2(hp), f2(rp.tangent), float(width / 2 - 0.3), 0.45f, -kKerbH, -1.3f, Material::Hedge);
           add_tree(w, mb, brng, rp.p + side * (kPavementOuter + 4) * rp.right);
         }

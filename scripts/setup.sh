@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# Installs the Debian packages dub4 needs to build and test. Idempotent: does
+# nothing when every package is already installed.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential
+  cmake
+  pkg-config
+  libeigen3-dev
+  libopencv-core-dev
+  libsqlite3-dev
+  libgtest-dev
+  libpng-dev
+)
+
+is_installed() {
+  local status
+  status="$(dpkg-query -W -f='${Status}' "$1" 2>/dev/null || true)"
+  [[ "$status" == "install ok installed" ]]
+}
+
+missing_packages() {
+  local p
+  for p in "${PACKAGES[@]}"; do
+    is_installed "$p" || echo "$p"
+  done
+}
+
+if ! command -v dpkg-query >/dev/null 2>&1; then
+  echo "setup: dpkg-query not found; this script expects Debian (or a derivative)." >&2
+  echo "setup: install these packages by hand: ${PACKAGES[*]}" >&2
+  exit 1
+fi
+
+mapfile -t missing < <(missing_packages)
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "setup: all ${#PACKAGES[@]} packages already installed; nothing to do."
+  exit 0
+fi
+
+echo "setup: missing packages: ${missing[*]}"
+
+SUDO=()
+if [[ "$(id -u)" -ne 0 ]]; then
+  if ! command -v sudo >/dev/null 2>&1; then
+    echo "setup: not root and sudo is not available; as root run:" >&2
+    echo "  apt-get update && apt-get install -y --no-install-recommends ${missing[*]}" >&2
+    exit 1
+  fi
+  SUDO=(sudo)
+fi
+
+export DEBIAN_FRONTEND=noninteractive
+
+echo "setup: apt-get update"
+if ! "${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update; then
+  echo "setup: FAILED: 'apt-get update' failed; packages not installed: ${missing[*]}" >&2
+  exit 1
+fi
+
+echo "setup: apt-get install ${missing[*]}"
+install_rc=0
+"${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive \
+  apt-get install -y --no-install-recommends "${missing[@]}" || install_rc=$?
+
+mapfile -t still_missing < <(missing_packages)
+if [[ $install_rc -ne 0 || ${#still_missing[@]} -ne 0 ]]; then
+  if [[ $install_rc -ne 0 ]]; then
+    echo "setup: FAILED: apt-get install exited with status $install_rc." >&2
+  else
+    echo "setup: FAILED: apt-get install reported success, but not everything is installed." >&2
+  fi
+  if [[ ${#still_missing[@]} -ne 0 ]]; then
+    echo "setup: these packages are not installed: ${still_missing[*]}" >&2
+  fi
+  exit 1
+fi
+
+echo "setup: installed ${missing[*]}"
