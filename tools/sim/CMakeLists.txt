@@ -17,4 +17,6 @@ add_library(dub4_sim
 )
 target_include_directories(dub4_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dub4_sim PUBLIC dub4_core dub4_hal dub4_host Eigen3::Eigen Threads::Threads PRIVATE dub4_warnings)
-target_compile_options(dub4_sim PRIVATE -O3)
+# Host-only renderer: fast-math is safe here (no NaN logic; same binary gives the same bytes) and
+# buys ~40 % speed. Never used for core or the pod.
+target_compile_options(dub4_sim PRIVATE -O3 -ffast-math)

@@ -42,6 +42,7 @@ class CameraResponse {
   double exposure_ = 3e-4;
   std::vector<LensDrop> drops_[2];
   std::vector<float> vignette_;
+  mutable std::vector<Eigen::Vector3f> scratch_[2];  // per camera: optics run for both in parallel
 };
 
 }  // namespace dub4::sim

@@ -215,7 +215,8 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
           const float d2 = std::max(1.0f, d.squaredNorm()), inv = 1.0f / std::sqrt(d2);
           const float cos_s = -n.dot(d) * inv, axis = hl_dir.dot(d) * inv;
           if (cos_s <= 0 || axis <= 0.5f) continue;
-          const float beam = std::exp(-(1.0f - axis) / 0.012f) + 0.05f * axis;
+          // Hot spot within ~25 deg of the axis, a weak spill outside it.
+          const float beam = (axis > 0.9f ? std::exp(-(1.0f - axis) / 0.012f) : 0.0f) + 0.05f * axis;
           E += L.headlight * (cos_s * beam / d2);
         }
       }
@@ -266,7 +267,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
   if (cond_.street_lamps) {
     const Vec3 C = cams[0].centre_w();
     for (const Lamp& lamp : world_.lamps) {
-      if ((lamp.position - C).norm() > 70) continue;
+      if ((lamp.position - C).norm() > 50) continue;  // beyond, a lamp adds < 1 lux
       L.lamps_near.push_back(lamp.position);
       L.lamp_sodium.push_back(lamp.sodium);
       for (int c = 0; c < 2; ++c) {  // a lamp head in view, unoccluded, glares

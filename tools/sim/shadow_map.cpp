@@ -108,17 +108,25 @@ float SunShadows::visibility(const Eigen::Vector3f& P, const Eigen::Vector3f& n,
   const std::int64_t gx = std::int64_t(std::floor(fx)), gy = std::int64_t(std::floor(fy));
   const float tx = fx - float(gx), ty = fy - float(gy);
   float lit[4];
-  for (int k = 0; k < 4; ++k) {
-    const std::int64_t x = gx + (k & 1), y = gy + ((k >> 1) & 1);
-    const std::int64_t ta = x >= 0 ? x / kTexels : -((-x - 1) / kTexels) - 1;
-    const std::int64_t tb = y >= 0 ? y / kTexels : -((-y - 1) / kTexels) - 1;
+  // Tile of the first texel; its neighbours are almost always in the same tile (fast path).
+  const auto tile_index = [](std::int64_t g) { return g >= 0 ? g / kTexels : -((-g - 1) / kTexels) - 1; };
+  const std::int64_t ta = tile_index(gx), tb = tile_index(gy);
+  const std::int64_t lx = gx - ta * kTexels, ly = gy - tb * kTexels;
+  if (lx + 1 < kTexels && ly + 1 < kTexels) {
     const float* tile = fetch_tile(ta, tb, cursor);
-    if (!tile) {
-      lit[k] = 1;
-      continue;
+    if (!tile) return 1.0f;
+    const float* p = tile + std::size_t(ly) * kTexels + std::size_t(lx);
+    lit[0] = p[0] > h ? 0.0f : 1.0f;
+    lit[1] = p[1] > h ? 0.0f : 1.0f;
+    lit[2] = p[kTexels] > h ? 0.0f : 1.0f;
+    lit[3] = p[kTexels + 1] > h ? 0.0f : 1.0f;
+  } else {
+    for (int k = 0; k < 4; ++k) {
+      const std::int64_t x = gx + (k & 1), y = gy + ((k >> 1) & 1);
+      const std::int64_t tx_i = tile_index(x), ty_i = tile_index(y);
+      const float* tile = fetch_tile(tx_i, ty_i, cursor);
+      lit[k] = !tile || tile[std::size_t(y - ty_i * kTexels) * kTexels + std::size_t(x - tx_i * kTexels)] <= h ? 1.0f : 0.0f;
     }
-    const float stored = tile[std::size_t(y - tb * kTexels) * kTexels + std::size_t(x - ta * kTexels)];
-    lit[k] = stored > h ? 0.0f : 1.0f;
   }
   return (1 - ty) * ((1 - tx) * lit[0] + tx * lit[1]) + ty * ((1 - tx) * lit[2] + tx * lit[3]);
 }
