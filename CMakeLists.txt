@@ -11,6 +11,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(DUB4_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DUB4_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(DUB4_BUILD_BENCH "Build the benchmarks" ON)
 
 include(cmake/Dependencies.cmake)
 
@@ -27,7 +28,9 @@ add_subdirectory(hal)
 add_subdirectory(mapstore)
 add_subdirectory(firmware)
 add_subdirectory(tools)
-add_subdirectory(bench)
+if(DUB4_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
 if(DUB4_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

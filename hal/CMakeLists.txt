@@ -1,5 +1,6 @@
 # Hardware abstraction: camera sources (stereo logs), later CAN bus and clock. Knows nothing of mapstore.
 add_library(dub4_hal
+  camera/rectifying_source.cpp
   log/calib_io.cpp
   log/text_io.cpp
   log/pnm_io.cpp

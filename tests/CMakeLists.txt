@@ -17,3 +17,17 @@ target_link_libraries(test_hal PRIVATE dub4_hal dub4_host)
 
 dub4_test(test_sim sim/test_sim_determinism.cpp sim/test_sim_projection.cpp sim/test_sim_conditions.cpp sim/test_sim_shadow_invariance.cpp)
 target_link_libraries(test_sim PRIVATE dub4_sim dub4_host)
+
+dub4_test(test_vo vo/test_vo.cpp)
+target_link_libraries(test_vo PRIVATE dub4_core dub4_sim)
+
+dub4_test(test_rectify hal/test_rectification.cpp hal/test_euroc_import.cpp)
+target_link_libraries(test_rectify PRIVATE dub4_hal dub4_host)
+
+dub4_test(test_geometry geometry/test_euler.cpp geometry/test_p3p.cpp geometry/test_pose_solver.cpp
+  geometry/test_ransac_pose.cpp geometry/test_no_allocation.cpp)
+target_link_libraries(test_geometry PRIVATE dub4_core)
+
+dub4_test(test_features features/test_image_ops.cpp features/test_fast.cpp features/test_bucketing.cpp
+          features/test_brief.cpp features/test_no_alloc.cpp)
+target_link_libraries(test_features PRIVATE dub4_core)

@@ -7,3 +7,6 @@ target_link_libraries(dub4-sim PRIVATE dub4_sim dub4_host dub4_warnings Threads:
 
 add_executable(dub4-import import_main.cpp)
 target_link_libraries(dub4-import PRIVATE dub4_host dub4_hal dub4_warnings)
+
+add_executable(dub4-vo vo_main.cpp)
+target_link_libraries(dub4-vo PRIVATE dub4_core dub4_hal dub4_host dub4_warnings)

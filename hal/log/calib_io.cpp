@@ -95,33 +95,103 @@ Status open_yaml(const std::string& path, cv::FileStorage& fs) {
   return Status::success();
 }
 
+// K as [fx 0 cx; 0 fy cy; 0 0 1]; false for anything else.
+bool read_K(const cv::FileNode& node, double& fx, double& fy, double& cx, double& cy) {
+  cv::Mat K;
+  if (!read_matrix(node, 3, 3, K)) return false;
+  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 || K.at<double>(2, 1) != 0 ||
+      K.at<double>(2, 2) != 1)
+    return false;
+  fx = K.at<double>(0, 0);
+  fy = K.at<double>(1, 1);
+  cx = K.at<double>(0, 2);
+  cy = K.at<double>(1, 2);
+  return true;
+}
+
+// A finite 4x4 opencv-matrix with bottom row 0 0 0 1 (rotation checked later, by the validators).
+bool read_transform(const cv::FileNode& node, Eigen::Isometry3d& out) {
+  cv::Mat T;
+  if (!read_matrix(node, 4, 4, T)) return false;
+  if (T.at<double>(3, 0) != 0 || T.at<double>(3, 1) != 0 || T.at<double>(3, 2) != 0 || T.at<double>(3, 3) != 1)
+    return false;
+  cv::cv2eigen(T, out.matrix());
+  return true;
+}
+
+// channel_wavelength_nm and invariance_alpha, shared by both models.
+const char* read_channels(const cv::FileStorage& fs, StereoCalib& c) {
+  std::vector<double> wavelengths;
+  if (!read_numbers(fs["channel_wavelength_nm"], wavelengths) || wavelengths.size() != 3)
+    return "channel_wavelength_nm must be 3 numbers (R, G, B)";
+  std::copy(wavelengths.begin(), wavelengths.end(), c.channel_wavelength_nm.begin());
+  if (!read_number(fs["invariance_alpha"], c.invariance_alpha)) return "invariance_alpha must be a number";
+  return nullptr;
+}
+
 Status parse_calib(const std::string& path, const cv::FileStorage& fs, StereoCalib& out) {
   auto fail = [&](const char* what) { return Status::error("%s: %s", path.c_str(), what); };
   StereoCalib c;
   if (!read_int(fs["image_width"], c.width) || !read_int(fs["image_height"], c.height))
     return fail("image_width and image_height must be integers");
-  cv::Mat K, T;
-  if (!read_matrix(fs["K"], 3, 3, K)) return fail("K must be a finite 3x3 opencv-matrix");
-  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 || K.at<double>(2, 1) != 0 ||
-      K.at<double>(2, 2) != 1)
-    return fail("K must be [fx 0 cx; 0 fy cy; 0 0 1]");
-  c.fx = K.at<double>(0, 0);
-  c.fy = K.at<double>(1, 1);
-  c.cx = K.at<double>(0, 2);
-  c.cy = K.at<double>(1, 2);
+  if (!read_K(fs["K"], c.fx, c.fy, c.cx, c.cy))
+    return fail("K must be a finite 3x3 opencv-matrix [fx 0 cx; 0 fy cy; 0 0 1]");
   if (!read_number(fs["baseline"], c.baseline)) return fail("baseline must be a number (metres)");
-  if (!read_matrix(fs["T_vehicle_camera"], 4, 4, T)) return fail("T_vehicle_camera must be a finite 4x4 opencv-matrix");
-  if (T.at<double>(3, 0) != 0 || T.at<double>(3, 1) != 0 || T.at<double>(3, 2) != 0 || T.at<double>(3, 3) != 1)
-    return fail("T_vehicle_camera bottom row must be 0 0 0 1");
-  cv::cv2eigen(T, c.T_vehicle_camera.matrix());
-  std::vector<double> wavelengths;
-  if (!read_numbers(fs["channel_wavelength_nm"], wavelengths) || wavelengths.size() != 3)
-    return fail("channel_wavelength_nm must be 3 numbers (R, G, B)");
-  std::copy(wavelengths.begin(), wavelengths.end(), c.channel_wavelength_nm.begin());
-  if (!read_number(fs["invariance_alpha"], c.invariance_alpha)) return fail("invariance_alpha must be a number");
+  if (!read_transform(fs["T_vehicle_camera"], c.T_vehicle_camera))
+    return fail("T_vehicle_camera must be a finite 4x4 opencv-matrix with bottom row 0 0 0 1");
+  if (const char* problem = read_channels(fs, c)) return fail(problem);
   if (const char* problem = validate_log_calib(c)) return fail(problem);
   out = c;
   return Status::success();
+}
+
+// left_/right_ K and distortion [k1, k2, p1, p2] of one raw camera.
+const char* read_raw_camera(const cv::FileStorage& fs, const char* K_key, const char* distortion_key,
+                            PinholeDistorted& cam) {
+  if (!read_K(fs[K_key], cam.fx, cam.fy, cam.cx, cam.cy))
+    return "left_K and right_K must be finite 3x3 opencv-matrices [fx 0 cx; 0 fy cy; 0 0 1]";
+  std::vector<double> d;
+  if (!read_numbers(fs[distortion_key], d) || d.size() != 4)
+    return "left_distortion and right_distortion must be 4 numbers [k1, k2, p1, p2]";
+  cam.k1 = d[0];
+  cam.k2 = d[1];
+  cam.p1 = d[2];
+  cam.p2 = d[3];
+  return nullptr;
+}
+
+Status parse_raw_calib(const std::string& path, const cv::FileStorage& fs, LogCalib& out) {
+  auto fail = [&](const char* what) { return Status::error("%s: raw_stereo: %s", path.c_str(), what); };
+  LogCalib lc;
+  lc.raw = true;
+  RawStereoRig& rig = lc.rig;
+  if (!read_int(fs["image_width"], rig.width) || !read_int(fs["image_height"], rig.height))
+    return fail("image_width and image_height must be integers");
+  if (const char* problem = read_raw_camera(fs, "left_K", "left_distortion", rig.left)) return fail(problem);
+  if (const char* problem = read_raw_camera(fs, "right_K", "right_distortion", rig.right)) return fail(problem);
+  if (!read_transform(fs["T_right_left"], rig.T_right_left) ||
+      !read_transform(fs["T_vehicle_left"], rig.T_vehicle_left))
+    return fail("T_right_left and T_vehicle_left must be finite 4x4 opencv-matrices with bottom row 0 0 0 1");
+  StereoRectification rect;
+  if (const char* problem = compute_rectification(rig, rect)) return fail(problem);
+  lc.calib = rect.calib;
+  if (const char* problem = read_channels(fs, lc.calib)) return fail(problem);
+  if (const char* problem = validate_log_calib(lc.calib)) return fail(problem);
+  out = lc;
+  return Status::success();
+}
+
+Status parse_log_calib(const std::string& path, const cv::FileStorage& fs, LogCalib& out) {
+  std::string model = "rectified";  // absent: the original, rectified model
+  if (!fs["model"].empty() && !read_string(fs["model"], model))
+    return Status::error("%s: model must be a string", path.c_str());
+  if (model == "raw_stereo") return parse_raw_calib(path, fs, out);
+  if (model != "rectified")
+    return Status::error("%s: unknown model '%s' (rectified or raw_stereo)", path.c_str(), model.c_str());
+  LogCalib lc;
+  Status s = parse_calib(path, fs, lc.calib);
+  if (s) out = lc;
+  return s;
 }
 
 Status parse_meta(const std::string& path, const cv::FileStorage& fs, LogMeta& out) {
@@ -163,12 +233,19 @@ const char* validate_log_calib(const StereoCalib& c) {
   return nullptr;
 }
 
-Status read_calib(const std::string& path, StereoCalib& out) {
+Status read_log_calib(const std::string& path, LogCalib& out) {
   return yaml_guarded(path, [&] {
     cv::FileStorage fs;
     Status s = open_yaml(path, fs);
-    return s ? parse_calib(path, fs, out) : s;
+    return s ? parse_log_calib(path, fs, out) : s;
   });
+}
+
+Status read_calib(const std::string& path, StereoCalib& out) {
+  LogCalib lc;
+  Status s = read_log_calib(path, lc);
+  if (s) out = lc.calib;
+  return s;
 }
 
 Status read_meta(const std::string& path, LogMeta& out) {
@@ -190,6 +267,37 @@ Status write_calib(const std::string& path, const StereoCalib& c) {
     fs << "T_vehicle_camera" << T;
     write_numbers(fs, "channel_wavelength_nm", {c.channel_wavelength_nm.begin(), c.channel_wavelength_nm.end()});
     fs << "invariance_alpha" << c.invariance_alpha;
+    return write_yaml(path, fs);
+  });
+}
+
+Status write_raw_calib(const std::string& path, const RawStereoRig& rig,
+                       const std::array<double, 3>& channel_wavelength_nm, double invariance_alpha) {
+  StereoRectification rect;
+  if (const char* problem = compute_rectification(rig, rect))
+    return Status::error("%s: not written: %s", path.c_str(), problem);
+  rect.calib.channel_wavelength_nm = channel_wavelength_nm;
+  rect.calib.invariance_alpha = invariance_alpha;
+  if (const char* problem = validate_log_calib(rect.calib))
+    return Status::error("%s: not written: %s", path.c_str(), problem);
+  return yaml_guarded(path, [&] {
+    auto K = [](const PinholeDistorted& c) {
+      cv::Mat k = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+      return k;
+    };
+    cv::Mat T_right_left, T_vehicle_left;
+    cv::eigen2cv(Eigen::Matrix4d(rig.T_right_left.matrix()), T_right_left);
+    cv::eigen2cv(Eigen::Matrix4d(rig.T_vehicle_left.matrix()), T_vehicle_left);
+    cv::FileStorage fs = memory_yaml_writer();
+    cv::write(fs, "model", std::string("raw_stereo"));
+    fs << "image_width" << rig.width << "image_height" << rig.height;
+    fs << "left_K" << K(rig.left);
+    write_numbers(fs, "left_distortion", {rig.left.k1, rig.left.k2, rig.left.p1, rig.left.p2});
+    fs << "right_K" << K(rig.right);
+    write_numbers(fs, "right_distortion", {rig.right.k1, rig.right.k2, rig.right.p1, rig.right.p2});
+    fs << "T_right_left" << T_right_left << "T_vehicle_left" << T_vehicle_left;
+    write_numbers(fs, "channel_wavelength_nm", {channel_wavelength_nm.begin(), channel_wavelength_nm.end()});
+    fs << "invariance_alpha" << invariance_alpha;
     return write_yaml(path, fs);
   });
 }

@@ -4,11 +4,13 @@
 //   DIR/left/NNNNNN.ppm|pgm|png  DIR/right/NNNNNN.ppm|pgm|png
 // Reading fills caller-owned, preallocated buffers; every error names the file and what is wrong.
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "core/camera/rectification.h"
 #include "core/camera/stereo_calib.h"
 #include "core/image/image_view.h"
 #include "hal/log/status.h"
@@ -105,7 +107,21 @@ Status read_times(const std::string& path, std::vector<double>& out);
 // contiguously from 000000; `out` holds their paths in frame order. PNG is an error without `png`.
 Status list_frame_files(const std::string& dir, const ImageDecoder* png, std::vector<std::string>& out);
 
-// calib.yml and meta.yml alone (OpenCV FileStorage YAML).
+// calib.yml in either model (docs/LOG_FORMAT.md): rectified, or `model: raw_stereo` (two distorted
+// pinhole cameras and their relative pose, rectified by hal before VO, see hal/camera/rectifying_source.h).
+struct LogCalib {
+  bool raw = false;   // model: raw_stereo; the log's images are unrectified
+  RawStereoRig rig;   // raw only: the cameras as recorded
+  StereoCalib calib;  // rectified: as stored, or for raw what compute_rectification gives (same image size)
+};
+Status read_log_calib(const std::string& path, LogCalib& out);
+// Writes the raw_stereo model; refuses a rig that does not rectify or channels that do not match alpha.
+Status write_raw_calib(const std::string& path, const RawStereoRig& rig,
+                       const std::array<double, 3>& channel_wavelength_nm, double invariance_alpha);
+
+// calib.yml and meta.yml alone (OpenCV FileStorage YAML). For a raw_stereo calib.yml, read_calib gives
+// the rectified calibration (so StereoLogReader opens raw logs), but the frames are still raw: read
+// them through RectifyingSource, or check read_log_calib(...).raw.
 Status read_calib(const std::string& path, StereoCalib& out);
 Status write_calib(const std::string& path, const StereoCalib& calib);
 Status read_meta(const std::string& path, LogMeta& out);

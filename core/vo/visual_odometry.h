@@ -1,0 +1,108 @@
+#pragma once
+// Stereo visual odometry (thesis §2.3.1) on the pod's fixed-memory path: every buffer is allocated
+// in the constructor from VoConfig's capacities; process() allocates nothing.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+#include "core/camera/stereo_calib.h"
+#include "core/common/fixed_vector.h"
+#include "core/features/brief.h"
+#include "core/features/fast.h"
+#include "core/features/grid_bucketing.h"
+#include "core/features/keypoint.h"
+#include "core/geometry/association.h"
+#include "core/geometry/camera.h"
+#include "core/geometry/pose_solver.h"
+#include "core/geometry/ransac_pose.h"
+#include "core/image/blur.h"
+#include "core/image/image_view.h"
+#include "core/vo/stereo_matcher.h"
+
+namespace dub4 {
+
+struct VoConfig {
+  // Capacities (the pod's memory budget for VO).
+  int max_raw_corners = 8000;   // FAST output before bucketing
+  int max_features = 1500;      // per frame after bucketing
+  // Detection.
+  FastConfig fast;
+  BucketConfig buckets{12, 8, 14};
+  BlurConfig brief_blur;  // smoothing before BRIEF
+  // Association with the previous frame.
+  float window_px = 20;         // around the motion-prior prediction
+  float wide_window_px = 90;    // when the prior failed
+  int max_hamming = 70;
+  float ratio = 0.85f;          // best < ratio * second best
+  bool subpixel = true;         // refine live observations against the previous patch
+  StereoConfig stereo;
+  RansacConfig ransac;
+  SolverConfig solver;
+  int min_inliers = 15;
+  double node_spacing_m = 1.0;  // one map node per metre travelled (thesis distance down-sampling)
+};
+
+enum class VoStatus : std::uint8_t { Ok, FirstFrame, TooFewMatches, RansacFailed, SolverFailed, BadInput };
+const char* vo_status_name(VoStatus s);
+
+struct VoResult {
+  VoStatus status = VoStatus::FirstFrame;
+  Eigen::Isometry3d T_k_km1 = Eigen::Isometry3d::Identity();  // previous vehicle frame -> this one
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  int features = 0, stereo_matches = 0, associations = 0, inliers = 0;
+  double inlier_rms_px = 0;
+  bool new_node = false;        // this frame starts a new map node
+  double distance_since_node = 0;
+};
+
+class VisualOdometry {
+ public:
+  VisualOdometry(const StereoCalib& calib, const VoConfig& cfg);
+  // left/right: width x height, 1 (gray) or 3 (RGB) channels, as the calib says.
+  VoResult process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index);
+  void reset();  // forget the previous frame (e.g. after a gap in the stream)
+
+ private:
+  struct Frame {
+    Frame(int capacity, int width, int height);
+    std::vector<std::uint8_t> smooth;          // smoothed left image: BRIEF and sub-pixel refinement
+    BoundedVector<Keypoint> keypoints;
+    BoundedVector<Descriptor256> descriptors;
+    BoundedVector<std::uint8_t> has_descriptor;
+    BoundedVector<Eigen::Vector4d> landmark;   // vehicle frame; w = 0 if no stereo depth
+  };
+  void extract(ConstImageU8 left_gray, ConstImageU8 right_gray, Frame& f);
+  int associate(const Frame& prev, const Frame& live, const Eigen::Isometry3d& prior, float window);
+  // Moves each association's live observation to where the previous keypoint's patch lands, to a
+  // fraction of a pixel (SAD parabola in x and y): integer corners alone limit accuracy.
+  void refine_subpixel(const Frame& prev, const Frame& live);
+  void index_live(const Frame& live);
+  ConstImageU8 to_gray(ConstImageU8 img, std::vector<std::uint8_t>& buf) const;
+
+  StereoCalib calib_;
+  VoConfig cfg_;
+  MonoCamera cam_;
+  StereoGeometry stereo_geom_;
+  BriefPattern pattern_;
+  std::vector<std::uint8_t> gray_l_, gray_r_, fast_scratch_;
+  std::vector<std::uint16_t> blur_scratch_;
+  BoundedVector<Keypoint> raw_;
+  BoundedVector<StereoMatch> matches_;
+  Frame frames_[2];
+  int live_ = 0;
+  bool have_prev_ = false;
+  Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_k_km1: the motion prior
+  double since_node_ = 0;
+  // Association scratch.
+  BoundedVector<Association> assoc_;
+  BoundedVector<std::uint8_t> inlier_mask_;
+  BoundedVector<int> assoc_live_;             // live keypoint index of each association
+  BoundedVector<int> assoc_prev_;             // previous keypoint index of each association
+  BoundedVector<int> best_prev_for_live_;     // mutual check
+  BoundedVector<int> best_dist_for_live_;
+  int grid_w_ = 0, grid_h_ = 0, cell_px_ = 16;
+  BoundedVector<int> cell_start_, cell_fill_, cell_items_;
+};
+
+}  // namespace dub4
