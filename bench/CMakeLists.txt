@@ -7,3 +7,42 @@ target_link_libraries(bench_pose PRIVATE dub4_core dub4_warnings)
 
 add_executable(bench_features bench_features.cpp)
 target_link_libraries(bench_features PRIVATE dub4_core dub4_warnings)
+
+# Optional peer benchmark (bench/peers/): our front end and pose solver against OpenCV
+# features2d/calib3d and Ceres. The peers are used by this target only, never by the product.
+option(DUB4_PEER_BENCH "Build benchmarks against OpenCV features2d/calib3d and Ceres" OFF)
+if(DUB4_PEER_BENCH)
+  # Debian's OpenCV packages ship no CMake package config: find the modules by hand.
+  find_path(DUB4_PEER_OPENCV_INCLUDE_DIR opencv2/features2d.hpp PATH_SUFFIXES opencv4)
+  set(DUB4_PEER_MISSING "")
+  if(NOT DUB4_PEER_OPENCV_INCLUDE_DIR)
+    list(APPEND DUB4_PEER_MISSING "OpenCV headers (opencv2/features2d.hpp, opencv2/calib3d.hpp)")
+  endif()
+  set(DUB4_PEER_OPENCV_LIBRARIES "")
+  foreach(module core imgproc flann features2d calib3d)
+    find_library(DUB4_PEER_OPENCV_${module}_LIBRARY opencv_${module})
+    if(DUB4_PEER_OPENCV_${module}_LIBRARY)
+      list(APPEND DUB4_PEER_OPENCV_LIBRARIES ${DUB4_PEER_OPENCV_${module}_LIBRARY})
+    else()
+      list(APPEND DUB4_PEER_MISSING "libopencv_${module}")
+    endif()
+  endforeach()
+  find_package(Ceres QUIET)
+  if(NOT Ceres_FOUND)
+    list(APPEND DUB4_PEER_MISSING "Ceres (CMake package config)")
+  endif()
+
+  if(DUB4_PEER_MISSING STREQUAL "")
+    add_executable(bench_peers peers/bench_peers.cpp)
+    # SYSTEM: OpenCV's headers warn under C++20 and our -Werror applies to our code only. Ceres is an
+    # imported target, so its include directories are SYSTEM already.
+    target_include_directories(bench_peers SYSTEM PRIVATE ${DUB4_PEER_OPENCV_INCLUDE_DIR})
+    target_link_libraries(bench_peers PRIVATE dub4_core dub4_warnings ${DUB4_PEER_OPENCV_LIBRARIES} Ceres::ceres)
+    target_compile_definitions(bench_peers PRIVATE DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  else()
+    string(REPLACE ";" ", " DUB4_PEER_MISSING_TEXT "${DUB4_PEER_MISSING}")
+    message(WARNING "DUB4_PEER_BENCH is ON but these peers were not found: ${DUB4_PEER_MISSING_TEXT}. "
+                    "bench_peers is skipped (Debian: apt-get install libopencv-features2d-dev "
+                    "libopencv-calib3d-dev libceres-dev).")
+  endif()
+endif()

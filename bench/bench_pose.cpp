@@ -25,7 +25,9 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-double micros_since(Clock::time_point t0) { return std::chrono::duration<double, std::micro>(Clock::now() - t0).count(); }
+double micros_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
 
 }  // namespace
 
@@ -98,9 +100,10 @@ int main(int argc, char** argv) {
   }
 
   auto report = [&](const char* name, const PoseSolution& s) {
-    std::printf("  %-23s status %d, %2d iterations, cost %.2f, %d inliers (rms %.3f px), error %.2f mm / %.4f deg\n", name,
-                static_cast<int>(s.status), s.iterations, s.cost, s.inliers, s.inlier_rms_px,
-                1000 * test::translation_error(s.T_live_ref, truth), test::rotation_error(s.T_live_ref, truth) / kDegree);
+    std::printf("  %-23s status %d, %2d iterations, cost %.2f, %d inliers (rms %.3f px), error %.2f mm / %.4f deg\n",
+                name, static_cast<int>(s.status), s.iterations, s.cost, s.inliers, s.inlier_rms_px,
+                1000 * test::translation_error(s.T_live_ref, truth),
+                test::rotation_error(s.T_live_ref, truth) / kDegree);
   };
   std::printf("pose problem: %d associations (60 wrong), 1 px noise, %d runs\n", n, runs);
   std::printf("  GN alone              median %8.1f us\n", median(gn_us));

@@ -14,6 +14,7 @@ struct Association {
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();
   Eigen::Vector4d X = Eigen::Vector4d(0, 0, 0, 1);
   FeatureType type = FeatureType::Brief;
+  std::uint8_t camera = 0;  // which camera of the rig observed it (0 left, 1 right)
 };
 
 }  // namespace dub4

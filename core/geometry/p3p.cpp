@@ -98,8 +98,7 @@ bool best_plane_pair(const Eigen::Matrix3d& D1, const Eigen::Matrix3d& D2, Eigen
                      Eigen::Vector3d& eigenvalues) {
   // det(D1 + g D2) = det D1 + g tr(adj(D1) D2) + g^2 tr(adj(D2) D1) + g^3 det D2. Solve in g or in
   // 1/g, whichever has the larger leading coefficient, so neither end of the pencil is lost.
-  const double c_g[4] = {D1.determinant(), (adjugate(D1) * D2).trace(), (adjugate(D2) * D1).trace(),
-                         D2.determinant()};
+  const double c_g[4] = {D1.determinant(), (adjugate(D1) * D2).trace(), (adjugate(D2) * D1).trace(), D2.determinant()};
   const bool inverted = std::abs(c_g[0]) > std::abs(c_g[3]);
   const double c[4] = {inverted ? c_g[3] : c_g[0], inverted ? c_g[2] : c_g[1], inverted ? c_g[1] : c_g[2],
                        inverted ? c_g[0] : c_g[3]};
@@ -160,7 +159,8 @@ int directions_in_plane(const Eigen::Matrix3d& D1, const Eigen::Matrix3d& D2, co
     ratios[n++] = q / lead;
     ratios[n++] = last / q;
   }
-  for (int i = 0; i < n; ++i) out[i] = alpha_first ? Eigen::Vector3d(ratios[i] * u + v) : Eigen::Vector3d(u + ratios[i] * v);
+  for (int i = 0; i < n; ++i)
+    out[i] = alpha_first ? Eigen::Vector3d(ratios[i] * u + v) : Eigen::Vector3d(u + ratios[i] * v);
   return n;
 }
 
@@ -232,15 +232,16 @@ int solve_p3p(const Eigen::Vector3d bearings[3], const Eigen::Vector3d points[3]
       L = refine_depths(eq, L);
       // Keep only true solutions in front of the camera, once each.
       if (!(L.minCoeff() > 0) || !(eq.residual(L).cwiseAbs().maxCoeff() <= 1e-8 * a_max)) continue;
+      // A double root (camera on the danger cylinder) arrives twice, each copy only sqrt(eps)-accurate.
       bool duplicate = false;
-      for (int j = 0; j < n; ++j) duplicate = duplicate || (found[j] - L).norm() <= 1e-9 * L.norm();
+      for (int j = 0; j < n; ++j) duplicate = duplicate || (found[j] - L).norm() <= 1e-7 * L.norm();
       if (duplicate) continue;
       found[n] = L;
 
       const Eigen::Vector3d p0 = L[0] * y[0], p1 = L[1] * y[1], p2 = L[2] * y[2];
       Eigen::Matrix3d Y;
       Y << p0 - p1, p0 - p2, (p0 - p1).cross(p0 - p2);
-      Eigen::Matrix3d Rk = Y * X_inv;             // maps the world triangle onto the camera one
+      Eigen::Matrix3d Rk = Y * X_inv;              // maps the world triangle onto the camera one
       Rk = 0.5 * (Rk + Rk.inverse().transpose());  // one polar-decomposition step: nearest rotation
       R[n] = Rk;
       t[n] = (p0 + p1 + p2) / 3 - Rk * x_mean;

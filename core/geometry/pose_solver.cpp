@@ -19,17 +19,17 @@ struct NormalEquations {
 // One IRLS pass: Huber weights from the current errors, then the weighted normal equations.
 // Mahalanobis norm r = |e| / sigma, so the pixel threshold k is k / sigma in those units; weight 1
 // while |e| <= k, else k / |e| (= (k/sigma) / r). Written without divisions on the common path.
-NormalEquations accumulate(const Association* a, int n, const MonoCamera& cam, const Eigen::Isometry3d& T,
+NormalEquations accumulate(const Association* a, int n, const MonoCamera* cams, int ncams, const Eigen::Isometry3d& T,
                            const SolverConfig& cfg) {
   double inv_sigma[kFeatureTypeCount];
   for (int t = 0; t < kFeatureTypeCount; ++t) inv_sigma[t] = 1.0 / cfg.sigma_px[t];
   NormalEquations ne;
   for (int i = 0; i < n; ++i) {
     const int type = static_cast<int>(a[i].type);
-    if (type >= kFeatureTypeCount) continue;
+    if (type >= kFeatureTypeCount || a[i].camera >= ncams) continue;
     Eigen::Vector2d e;
     Jacobian J;
-    if (!association_error(a[i], cam, T, e, &J)) continue;
+    if (!association_error(a[i], cams[a[i].camera], T, e, &J)) continue;
     const double is = inv_sigma[type], k = cfg.huber_k[type], e2 = e.squaredNorm();
     double weight = 1;
     if (e2 <= k * k) {
@@ -58,10 +58,14 @@ bool well_posed(const Eigen::LDLT<Matrix6d>& ldlt) {
   return d.allFinite() && d.maxCoeff() > 0 && d.minCoeff() > 1e-12 * d.maxCoeff();
 }
 
-bool inputs_finite(const Association* a, int n, const MonoCamera& cam, const Eigen::Isometry3d& T) {
-  if (!T.matrix().allFinite() || !cam.T_camera_vehicle.matrix().allFinite()) return false;
-  if (!std::isfinite(cam.fx) || !std::isfinite(cam.fy) || !std::isfinite(cam.cx) || !std::isfinite(cam.cy))
-    return false;
+bool inputs_finite(const Association* a, int n, const MonoCamera* cams, int ncams, const Eigen::Isometry3d& T) {
+  if (!T.matrix().allFinite()) return false;
+  for (int c = 0; c < ncams; ++c) {
+    const MonoCamera& cam = cams[c];
+    if (!cam.T_camera_vehicle.matrix().allFinite()) return false;
+    if (!std::isfinite(cam.fx) || !std::isfinite(cam.fy) || !std::isfinite(cam.cx) || !std::isfinite(cam.cy))
+      return false;
+  }
   for (int i = 0; i < n; ++i)
     if (!a[i].uv.allFinite() || !a[i].X.allFinite()) return false;
   return true;
@@ -93,6 +97,11 @@ bool association_error(const Association& a, const MonoCamera& cam, const Eigen:
 
 PoseSolution solve_pose(const Association* a, int n, const MonoCamera& cam, const Eigen::Isometry3d& T_init,
                         const SolverConfig& cfg, std::uint8_t* inlier_mask) {
+  return solve_pose(a, n, &cam, 1, T_init, cfg, inlier_mask);
+}
+
+PoseSolution solve_pose(const Association* a, int n, const MonoCamera* cams, int ncams, const Eigen::Isometry3d& T_init,
+                        const SolverConfig& cfg, std::uint8_t* inlier_mask) {
   PoseSolution s;
   s.T_live_ref = T_init;
   for (int i = 0; inlier_mask && i < n; ++i) inlier_mask[i] = 0;
@@ -100,7 +109,7 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera& cam, cons
     s.status = SolveStatus::TooFewAssociations;
     return s;
   }
-  if (!inputs_finite(a, n, cam, T_init)) {
+  if (ncams < 1 || !inputs_finite(a, n, cams, ncams, T_init)) {
     s.status = SolveStatus::NotFinite;
     return s;
   }
@@ -109,7 +118,7 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera& cam, cons
   SolveStatus status = SolveStatus::MaxIterations;
   NormalEquations ne;
   for (int it = 0;; ++it) {
-    ne = accumulate(a, n, cam, T, cfg);  // evaluated at the current T, so the last one is at the solution
+    ne = accumulate(a, n, cams, ncams, T, cfg);  // evaluated at the current T, so the last one is at the solution
     if (ne.used < cfg.min_associations) {
       status = SolveStatus::TooFewAssociations;
       break;
@@ -144,7 +153,8 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera& cam, cons
   double sum_sq = 0;
   for (int i = 0; i < n; ++i) {
     Eigen::Vector2d e;
-    const bool inlier = association_error(a[i], cam, T, e, nullptr) && e.norm() <= cfg.inlier_threshold_px;
+    const bool inlier = a[i].camera < ncams && association_error(a[i], cams[a[i].camera], T, e, nullptr) &&
+                        e.norm() <= cfg.inlier_threshold_px;
     if (inlier_mask) inlier_mask[i] = inlier ? 1 : 0;
     if (inlier) {
       ++s.inliers;

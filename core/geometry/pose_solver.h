@@ -30,10 +30,10 @@ struct PoseSolution {
   // (J^T W P^-1 J)^-1 at the solution, in Delta coordinates, W the final Huber weights (eq. 2.18).
   // Only meaningful when status is Converged or MaxIterations; zero otherwise.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
-  int inliers = 0;             // associations with pixel error <= inlier_threshold_px
-  double inlier_rms_px = 0;    // RMS pixel error norm over those
-  int iterations = 0;          // Gauss-Newton steps taken
-  double cost = 0;             // sum of Huber costs rho(r) (1/2 r^2 form) of the Mahalanobis errors
+  int inliers = 0;           // associations with pixel error <= inlier_threshold_px
+  double inlier_rms_px = 0;  // RMS pixel error norm over those
+  int iterations = 0;        // Gauss-Newton steps taken
+  double cost = 0;           // sum of Huber costs rho(r) (1/2 r^2 form) of the Mahalanobis errors
   SolveStatus status = SolveStatus::NotFinite;
 };
 
@@ -55,6 +55,12 @@ bool association_error(const Association& a, const MonoCamera& cam, const Eigen:
 // Refines T_init over associations a[0..n). inlier_mask (nullable) receives n flags (1 = inlier at
 // the returned pose). All inputs must be finite, else NotFinite and nothing is solved.
 PoseSolution solve_pose(const Association* a, int n, const MonoCamera& cam, const Eigen::Isometry3d& T_init,
+                        const SolverConfig& cfg, std::uint8_t* inlier_mask);
+
+// The same over a rig: association i is seen by cams[a[i].camera] (e.g. left and right of a stereo
+// pair, each with its own T_camera_vehicle); associations naming a camera >= ncams are ignored. The
+// single-camera form above is this with ncams = 1.
+PoseSolution solve_pose(const Association* a, int n, const MonoCamera* cams, int ncams, const Eigen::Isometry3d& T_init,
                         const SolverConfig& cfg, std::uint8_t* inlier_mask);
 
 }  // namespace dub4

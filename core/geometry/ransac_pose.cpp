@@ -123,8 +123,8 @@ RansacResult ransac_pose(const Association* a, int n, const MonoCamera& cam, con
       best_R = R[m];
       best_t = t[m];
       have_model = true;
-      needed = trials_needed(static_cast<double>(best.samplable_inliers) / samplable, cfg.confidence,
-                             cfg.max_iterations);
+      needed =
+          trials_needed(static_cast<double>(best.samplable_inliers) / samplable, cfg.confidence, cfg.max_iterations);
     }
   }
   if (!have_model) return result;

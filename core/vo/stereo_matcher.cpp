@@ -104,9 +104,16 @@ void match_stereo(ConstImageU8 left, ConstImageU8 right, const IVector<Keypoint>
     const int dmin = cfg.min_disparity;
     const int dmax = std::min(cfg.min_disparity + range_cap - 1, x - kHalfW);
     if (dmax < dmin) continue;
+    // The same row first; a neighbouring row wins only by a clear margin, because on a well
+    // rectified pair off-row matches are mostly the patch sliding along an edge (biased disparity).
     Best best;
-    for (int yr = y - cfg.row_search; yr <= y + cfg.row_search; ++yr)
-      scan_row<-1>(left, x, y, right, yr, dmin, dmax, costs, best);
+    scan_row<-1>(left, x, y, right, y, dmin, dmax, costs, best);
+    for (int yr = y - cfg.row_search; yr <= y + cfg.row_search; ++yr) {
+      if (yr == y) continue;
+      Best other;
+      scan_row<-1>(left, x, y, right, yr, dmin, dmax, costs, other);
+      if (other.pos >= 0 && float(other.sad) < cfg.off_row_gain * float(best.sad)) best = other;
+    }
     if (best.pos < 0 || best.sad > unsigned(cfg.max_mean_sad * 15 * 7)) continue;
     if (best.second != UINT_MAX && float(best.sad) >= cfg.uniqueness * float(best.second)) continue;
     // Left-right consistency: from the right match, the best left position along its row is x.

@@ -14,7 +14,8 @@ namespace dub4 {
 
 struct StereoConfig {
   int min_disparity = 1, max_disparity = 128;
-  int row_search = 1;           // also try rows y-1 .. y+1 (imperfect rectification)
+  int row_search = 0;           // 1: also try rows y-1, y+1 (for imperfect rectification)
+  float off_row_gain = 0.3f;    // ... but prefer row y unless another row's SAD is this much lower
   int max_mean_sad = 24;        // per pixel, grey levels
   float uniqueness = 0.85f;     // best SAD < uniqueness * second best (away from the best)
   float lr_tolerance_px = 1.0f; // left-right consistency

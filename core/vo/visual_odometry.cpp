@@ -25,12 +25,13 @@ const char* vo_status_name(VoStatus s) {
 VisualOdometry::Frame::Frame(int capacity, int width, int height)
     : smooth(std::size_t(width) * std::size_t(height)),
       keypoints(std::size_t(capacity)), descriptors(std::size_t(capacity)), has_descriptor(std::size_t(capacity)),
-      landmark(std::size_t(capacity)) {}
+      landmark(std::size_t(capacity)), disparity(std::size_t(capacity)) {}
 
 VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
     : calib_(calib), cfg_(cfg), pattern_(make_brief_pattern()), raw_(std::size_t(cfg.max_raw_corners)),
       matches_(std::size_t(cfg.max_features)), frames_{Frame(cfg.max_features, calib.width, calib.height), Frame(cfg.max_features, calib.width, calib.height)},
-      assoc_(std::size_t(cfg.max_features)), inlier_mask_(std::size_t(cfg.max_features)),
+      assoc_(std::size_t(cfg.max_features)), stereo_assoc_(std::size_t(2 * cfg.max_features)),
+      tracked_(std::size_t(cfg.max_features)), refiner_(cfg.max_features), inlier_mask_(std::size_t(cfg.max_features)),
       assoc_live_(std::size_t(cfg.max_features)), assoc_prev_(std::size_t(cfg.max_features)), best_prev_for_live_(std::size_t(cfg.max_features)),
       best_dist_for_live_(std::size_t(cfg.max_features)),
       grid_w_((calib.width + 15) / 16), grid_h_((calib.height + 15) / 16),
@@ -46,6 +47,9 @@ VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
   cam_.cx = calib.cx;
   cam_.cy = calib.cy;
   cam_.T_camera_vehicle = calib.T_vehicle_camera.inverse();
+  rig_[0] = cam_;
+  rig_[1] = cam_;
+  rig_[1].T_camera_vehicle = Eigen::Translation3d(-calib.baseline, 0, 0) * cam_.T_camera_vehicle;
   stereo_geom_ = {calib.fx, calib.fy, calib.cx, calib.cy, calib.baseline};
 }
 
@@ -70,9 +74,11 @@ void VisualOdometry::extract(ConstImageU8 left, ConstImageU8 right, Frame& f) {
   f.descriptors.resize(f.keypoints.size());
   f.has_descriptor.resize(f.keypoints.size());
   f.landmark.resize(f.keypoints.size());
+  f.disparity.resize(f.keypoints.size());
   for (std::size_t i = 0; i < f.keypoints.size(); ++i) {
     f.has_descriptor[i] = compute_brief(as_const(smooth), f.keypoints[i], pattern_, f.descriptors[i]) ? 1 : 0;
     f.landmark[i] = Eigen::Vector4d(0, 0, 0, 0);  // no depth until stereo says so
+    f.disparity[i] = 0;
   }
   matches_.clear();
   match_stereo(left, right, f.keypoints, cfg_.stereo, matches_);
@@ -81,6 +87,7 @@ void VisualOdometry::extract(ConstImageU8 left, ConstImageU8 right, Frame& f) {
     const Eigen::Vector3d pc = triangulate(stereo_geom_, k.x, k.y, m.disparity);
     const Eigen::Vector3d pv = calib_.T_vehicle_camera * pc;
     f.landmark[std::size_t(m.left_index)] = Eigen::Vector4d(pv.x(), pv.y(), pv.z(), 1.0);
+    f.disparity[std::size_t(m.left_index)] = m.disparity;
   }
 }
 
@@ -259,11 +266,45 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
   if (!ok) {
     res.status = n < cfg_.min_inliers ? VoStatus::TooFewMatches : VoStatus::RansacFailed;
   } else {
-    // Refine on the RANSAC inliers only; the solver's Huber loss handles what remains.
-    int m = 0;
-    for (int i = 0; i < n; ++i)
-      if (inlier_mask_[std::size_t(i)]) assoc_[std::size_t(m++)] = assoc_[std::size_t(i)];
-    const PoseSolution sol = solve_pose(assoc_.data(), m, cam_, rr.T_live_ref, cfg_.solver, nullptr);
+    // Refine on the RANSAC inliers only; the solver's Huber loss handles what remains. Where the live
+    // feature has a stereo match, its right-image observation joins the solve: two views of each
+    // point tie the motion to this frame's own stereo, halving the effect of old depth errors.
+    stereo_assoc_.clear();
+    for (int i = 0; i < n; ++i) {
+      if (!inlier_mask_[std::size_t(i)]) continue;
+      stereo_assoc_.push_back(assoc_[std::size_t(i)]);
+      const float d = live.disparity[std::size_t(assoc_live_[std::size_t(i)])];
+      if (cfg_.stereo_refinement && d > 0) {
+        Association r = assoc_[std::size_t(i)];
+        r.uv.x() -= d;
+        r.camera = 1;
+        stereo_assoc_.push_back(r);
+      }
+    }
+    PoseSolution sol =
+        solve_pose(stereo_assoc_.data(), int(stereo_assoc_.size()), rig_, 2, rr.T_live_ref, cfg_.solver, nullptr);
+    if (cfg_.two_view_ba && (sol.status == SolveStatus::Converged || sol.status == SolveStatus::MaxIterations)) {
+      tracked_.clear();
+      for (int i = 0; i < n; ++i) {
+        if (!inlier_mask_[std::size_t(i)]) continue;
+        const std::size_t j = std::size_t(assoc_prev_[std::size_t(i)]), l = std::size_t(assoc_live_[std::size_t(i)]);
+        TrackedPoint tp;
+        tp.X = prev.landmark[j].head<3>();
+        tp.prev_left = Eigen::Vector2d(prev.keypoints[j].x, prev.keypoints[j].y);
+        tp.prev_right = tp.prev_left - Eigen::Vector2d(prev.disparity[j], 0);
+        tp.live_left = assoc_[std::size_t(i)].uv;
+        tp.has_live_right = live.disparity[l] > 0;
+        tp.live_right = tp.live_left - Eigen::Vector2d(live.disparity[l], 0);
+        tracked_.push_back(tp);
+      }
+      const TwoViewResult tv = refiner_.refine(tracked_, rig_, sol.T_live_ref, cfg_.two_view);
+      if (tv.ok && tv.inliers >= cfg_.min_inliers) {
+        sol.T_live_ref = tv.T_live_prev;
+        sol.covariance = tv.covariance;
+        sol.inliers = tv.inliers;
+        sol.inlier_rms_px = tv.inlier_rms_px;
+      }
+    }
     if (sol.status == SolveStatus::Converged || sol.status == SolveStatus::MaxIterations) {
       res.status = VoStatus::Ok;
       res.T_k_km1 = sol.T_live_ref;

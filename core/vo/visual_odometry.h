@@ -19,6 +19,7 @@
 #include "core/image/blur.h"
 #include "core/image/image_view.h"
 #include "core/vo/stereo_matcher.h"
+#include "core/vo/two_view_refinement.h"
 
 namespace dub4 {
 
@@ -36,6 +37,9 @@ struct VoConfig {
   int max_hamming = 70;
   float ratio = 0.85f;          // best < ratio * second best
   bool subpixel = true;         // refine live observations against the previous patch
+  bool stereo_refinement = true;  // final solve also uses the right image's observations
+  bool two_view_ba = true;        // refine motion and points together over both stereo frames
+  TwoViewConfig two_view;
   StereoConfig stereo;
   RansacConfig ransac;
   SolverConfig solver;
@@ -71,6 +75,7 @@ class VisualOdometry {
     BoundedVector<Descriptor256> descriptors;
     BoundedVector<std::uint8_t> has_descriptor;
     BoundedVector<Eigen::Vector4d> landmark;   // vehicle frame; w = 0 if no stereo depth
+    BoundedVector<float> disparity;            // 0 if no stereo match
   };
   void extract(ConstImageU8 left_gray, ConstImageU8 right_gray, Frame& f);
   int associate(const Frame& prev, const Frame& live, const Eigen::Isometry3d& prior, float window);
@@ -83,6 +88,7 @@ class VisualOdometry {
   StereoCalib calib_;
   VoConfig cfg_;
   MonoCamera cam_;
+  MonoCamera rig_[2];  // left and right cameras for the final stereo solve
   StereoGeometry stereo_geom_;
   BriefPattern pattern_;
   std::vector<std::uint8_t> gray_l_, gray_r_, fast_scratch_;
@@ -96,6 +102,9 @@ class VisualOdometry {
   double since_node_ = 0;
   // Association scratch.
   BoundedVector<Association> assoc_;
+  BoundedVector<Association> stereo_assoc_;  // left inliers plus their right-image twins
+  BoundedVector<TrackedPoint> tracked_;
+  TwoViewRefiner refiner_;
   BoundedVector<std::uint8_t> inlier_mask_;
   BoundedVector<int> assoc_live_;             // live keypoint index of each association
   BoundedVector<int> assoc_prev_;             // previous keypoint index of each association

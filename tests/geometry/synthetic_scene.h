@@ -54,15 +54,15 @@ struct SceneOptions {
   int count = 100;
   double min_depth = 3, max_depth = 40;  // metres along the optical axis
   double fraction_at_infinity = 0;
-  double noise_px = 0;         // Gaussian, per axis, scaled by sigma_scale[type]
-  double fraction_patch = 0;   // the rest are Brief
+  double noise_px = 0;        // Gaussian, per axis, scaled by sigma_scale[type]
+  double fraction_patch = 0;  // the rest are Brief
   double patch_noise_scale = 1;
 };
 
 // Landmarks seen by the live camera at random pixels and depths, expressed in the reference frame.
 // Finite points get a random homogeneous scale w in [0.5, 2] to exercise the homogeneous maths.
-inline std::vector<Association> make_scene(std::mt19937& rng, const MonoCamera& cam, const Eigen::Isometry3d& T_live_ref,
-                                           const SceneOptions& o) {
+inline std::vector<Association> make_scene(std::mt19937& rng, const MonoCamera& cam,
+                                           const Eigen::Isometry3d& T_live_ref, const SceneOptions& o) {
   const Eigen::Isometry3d T_ref_camera = (cam.T_camera_vehicle * T_live_ref).inverse();
   std::normal_distribution<double> noise(0, 1);
   std::vector<Association> out;

@@ -88,7 +88,10 @@ TEST(NoAllocation, CountersWork) {
             }),
             0);
   const long asserts = g_eigen_asserts.load();
-  allocations_in([] { Eigen::VectorXd v(16); v.setZero(); });
+  allocations_in([] {
+    Eigen::VectorXd v(16);
+    v.setZero();
+  });
   EXPECT_GT(g_eigen_asserts.load(), asserts) << "Eigen's run-time malloc check is not armed";
 }
 

@@ -23,13 +23,15 @@ struct P3PCase {
 // Points in front of a randomly placed camera, within a cone of half-angle max_off_axis.
 P3PCase random_case(std::mt19937& rng, double max_off_axis) {
   P3PCase c;
-  c.R = Eigen::AngleAxisd(test::uniform(rng, -std::numbers::pi, std::numbers::pi),
-                          Eigen::Vector3d(test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1))
-                              .normalized())
-            .toRotationMatrix();
+  c.R =
+      Eigen::AngleAxisd(
+          test::uniform(rng, -std::numbers::pi, std::numbers::pi),
+          Eigen::Vector3d(test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1)).normalized())
+          .toRotationMatrix();
   c.t = Eigen::Vector3d(test::uniform(rng, -10, 10), test::uniform(rng, -10, 10), test::uniform(rng, -10, 10));
   for (int i = 0; i < 3; ++i) {
-    const double off = max_off_axis * std::sqrt(test::uniform(rng, 0, 1)), around = test::uniform(rng, 0, 2 * std::numbers::pi);
+    const double off = max_off_axis * std::sqrt(test::uniform(rng, 0, 1)),
+                 around = test::uniform(rng, 0, 2 * std::numbers::pi);
     const Eigen::Vector3d y(std::sin(off) * std::cos(around), std::sin(off) * std::sin(around), std::cos(off));
     c.bearings[i] = y;
     c.points[i] = c.R.transpose() * (test::uniform(rng, 2, 50) * y - c.t);
@@ -58,7 +60,9 @@ std::vector<Eigen::Vector3d> scan_depths(const P3PCase& c) {
     return u > 0;
   };
   // The third equation, a12 (u^2 + v^2 - 2 b23 u v) = a23 (1 + u^2 - 2 b12 u).
-  auto g = [&](double u, double v) { return a23 * (1 + u * u - 2 * b12 * u) - a12 * (u * u + v * v - 2 * b23 * u * v); };
+  auto g = [&](double u, double v) {
+    return a23 * (1 + u * u - 2 * b12 * u) - a12 * (u * u + v * v - 2 * b23 * u * v);
+  };
   std::vector<Eigen::Vector3d> out;
   const int steps = 200000;
   for (int branch = -1; branch <= 1; branch += 2) {
@@ -151,7 +155,8 @@ TEST(P3P, FindsEveryRealSolution) {
     ++histogram[n];
     for (const Eigen::Vector3d& expected : scan_depths(c)) {
       bool matched = false;
-      for (int k = 0; k < n; ++k) matched = matched || (depths(R[k], t[k], c.points) - expected).norm() < 1e-6 * expected.norm();
+      for (int k = 0; k < n; ++k)
+        matched = matched || (depths(R[k], t[k], c.points) - expected).norm() < 1e-6 * expected.norm();
       EXPECT_TRUE(matched) << "trial " << trial << ": missed depths " << expected.transpose();
     }
   }
@@ -201,7 +206,8 @@ TEST(P3P, NearSymmetricConfigurationsLoseNothing) {
     for (int trial = 0; trial < 20; ++trial) {
       P3PCase c = symmetric_case(trial % 2 ? 1.3 : 3.0);
       for (int i = 0; i < 3; ++i) {
-        c.points[i] += size * Eigen::Vector3d(test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1));
+        c.points[i] +=
+            size * Eigen::Vector3d(test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1));
         c.bearings[i] = (c.points[i] + c.t).normalized();
       }
       Eigen::Matrix3d R[kMaxP3PSolutions];
@@ -217,6 +223,33 @@ TEST(P3P, NearSymmetricConfigurationsLoseNothing) {
           matched = matched || (depths(R[k], t[k], c.points) - expected).norm() < 1e-6 * expected.norm();
         EXPECT_TRUE(matched) << "size " << size << " trial " << trial << ": missed " << expected.transpose();
       }
+    }
+  }
+}
+
+// Camera centre on the cylinder through the three points, perpendicular to their plane: the true
+// solution is a double root, recoverable only to about sqrt(eps), and must be reported once.
+TEST(P3P, DangerCylinderDoubleRootIsReportedOnce) {
+  for (double phi : {0.3, 1.0, 4.0}) {
+    for (double h : {0.5, 1.0, 3.0}) {
+      P3PCase c;
+      const Eigen::Vector3d centre(std::cos(phi), std::sin(phi), h);
+      const Eigen::Vector3d z = -centre.normalized(), x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+      c.R.row(0) = x;
+      c.R.row(1) = z.cross(x);
+      c.R.row(2) = z;
+      c.t = -c.R * centre;
+      for (int i = 0; i < 3; ++i) {
+        const double a = 2 * std::numbers::pi * i / 3 + 0.2 * i * i;  // on the unit circle, not symmetric
+        c.points[i] = Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+        c.bearings[i] = (c.R * c.points[i] + c.t).normalized();
+      }
+      Eigen::Matrix3d R[kMaxP3PSolutions];
+      Eigen::Vector3d t[kMaxP3PSolutions];
+      const int n = solve_p3p(c.bearings, c.points, R, t);
+      int near_truth = 0;
+      for (int k = 0; k < n; ++k) near_truth += (R[k] - c.R).norm() + (t[k] - c.t).norm() < 1e-6;
+      EXPECT_EQ(near_truth, 1) << "phi " << phi << " h " << h << ": " << n << " solutions";
     }
   }
 }

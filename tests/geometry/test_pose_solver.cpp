@@ -88,7 +88,8 @@ TEST(PoseSolver, ConvergesToTheTruePoseWithoutNoise) {
   const Eigen::Isometry3d T = true_pose();
   const std::vector<Association> a = test::make_scene(rng, cam, T, o);
   std::vector<std::uint8_t> mask(a.size(), 7);
-  const PoseSolution s = solve_pose(a.data(), static_cast<int>(a.size()), cam, perturbed(T), SolverConfig{}, mask.data());
+  const PoseSolution s =
+      solve_pose(a.data(), static_cast<int>(a.size()), cam, perturbed(T), SolverConfig{}, mask.data());
   EXPECT_EQ(s.status, SolveStatus::Converged);
   EXPECT_LT(test::translation_error(s.T_live_ref, T), 1e-9);
   EXPECT_LT(test::rotation_error(s.T_live_ref, T), 1e-9);
@@ -160,7 +161,8 @@ TEST(PoseSolver, HuberResistsGrossOutliersWherePlainLeastSquaresDoesNot) {
   std::vector<std::uint8_t> mask(a.size());
   const PoseSolution robust = solve_pose(a.data(), n, cam, perturbed(T), huber, mask.data());
   const PoseSolution ls = solve_pose(a.data(), n, cam, perturbed(T), plain, nullptr);
-  const double robust_t = test::translation_error(robust.T_live_ref, T), ls_t = test::translation_error(ls.T_live_ref, T);
+  const double robust_t = test::translation_error(robust.T_live_ref, T),
+               ls_t = test::translation_error(ls.T_live_ref, T);
   const double robust_r = test::rotation_error(robust.T_live_ref, T), ls_r = test::rotation_error(ls.T_live_ref, T);
   std::printf("translation error: Huber %.3g m, least squares %.3g m; rotation %.3g vs %.3g deg\n", robust_t, ls_t,
               robust_r / kDegree, ls_r / kDegree);
@@ -183,8 +185,8 @@ TEST(PoseSolver, TooFewAssociations) {
 
   std::vector<Association> behind = test::make_scene(rng, cam, true_pose(), test::SceneOptions{});
   for (Association& x : behind) x.X.head<3>() = -x.X.head<3>();  // mirrored behind the camera: none project
-  EXPECT_EQ(solve_pose(behind.data(), static_cast<int>(behind.size()), cam, Eigen::Isometry3d::Identity(), SolverConfig{},
-                       nullptr)
+  EXPECT_EQ(solve_pose(behind.data(), static_cast<int>(behind.size()), cam, Eigen::Isometry3d::Identity(),
+                       SolverConfig{}, nullptr)
                 .status,
             SolveStatus::TooFewAssociations);
 }

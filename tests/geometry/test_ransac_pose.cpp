@@ -66,7 +66,8 @@ TEST(RansacPose, RecoversPoseAndInliersWithSeventyPercentOutliers) {
   EXPECT_LT(test::translation_error(r.T_live_ref, true_pose()), 1e-6);
 
   const std::vector<Association> inliers = selected(p.a, mask);
-  const PoseSolution s = solve_pose(inliers.data(), static_cast<int>(inliers.size()), cam, r.T_live_ref, SolverConfig{}, nullptr);
+  const PoseSolution s =
+      solve_pose(inliers.data(), static_cast<int>(inliers.size()), cam, r.T_live_ref, SolverConfig{}, nullptr);
   EXPECT_EQ(s.status, SolveStatus::Converged);
   EXPECT_LT(test::translation_error(s.T_live_ref, true_pose()), 1e-3);
   EXPECT_LT(test::rotation_error(s.T_live_ref, true_pose()), 1e-3);
@@ -89,7 +90,8 @@ TEST(RansacPose, NoisyInliersThenGaussNewton) {
   EXPECT_GE(true_positive, 0.95 * inliers);
 
   const std::vector<Association> kept = selected(p.a, mask);
-  const PoseSolution s = solve_pose(kept.data(), static_cast<int>(kept.size()), cam, r.T_live_ref, SolverConfig{}, nullptr);
+  const PoseSolution s =
+      solve_pose(kept.data(), static_cast<int>(kept.size()), cam, r.T_live_ref, SolverConfig{}, nullptr);
   ASSERT_EQ(s.status, SolveStatus::Converged);
   const double t_err = test::translation_error(s.T_live_ref, true_pose());
   const double predicted = std::sqrt(s.covariance.topLeftCorner<3, 3>().trace());
