@@ -41,6 +41,7 @@
 #include "core/geometry/euler.h"
 #include "core/geometry/pose_solver.h"
 #include "core/geometry/ransac_pose.h"
+#include "core/geometry/robust_pose.h"
 #include "core/image/blur.h"
 #include "core/image/grayscale.h"
 
@@ -449,6 +450,7 @@ int main(int argc, char** argv) {
   double ours_inl = 0, cv_inl = 0, ours_samples = 0;
   int true_kept = 0;  // true inliers inside our RANSAC inlier sets, summed
   std::mt19937_64 rng(20240613);
+  RobustPoseEstimator robust(2 * points);
   for (int trial = 0; trial < trials; ++trial) {
     const Eigen::Isometry3d truth =
         pose_from_delta(uniform(rng, -1.5, 1.5), uniform(rng, -0.3, 0.3), uniform(rng, -0.2, 0.2),
@@ -462,12 +464,15 @@ int main(int argc, char** argv) {
     std::vector<Association> inl;
     inl.reserve(a.size());
     auto t0 = Clock::now();
+    bool robust_ok = false;
+    const PoseSolution sol =
+        robust.estimate(a.data(), n, cam, ransac_cfg, solver_cfg, std::uint64_t(trial), nullptr, robust_ok);
+    ours_us.push_back(micros_since(t0));
+    // RANSAC alone again, outside the timing, for the diagnostics below.
     const RansacResult ransac = ransac_pose(a.data(), n, cam, ransac_cfg, std::uint64_t(trial), mask.data());
     for (int i = 0; i < n; ++i)
       if (mask[std::size_t(i)]) inl.push_back(a[std::size_t(i)]);
-    const PoseSolution sol = solve_pose(inl.data(), int(inl.size()), cam, ransac.T_live_ref, solver_cfg, nullptr);
-    ours_us.push_back(micros_since(t0));
-    const bool ours_ok = ransac.ok && (sol.status == SolveStatus::Converged || sol.status == SolveStatus::MaxIterations);
+    const bool ours_ok = robust_ok && (sol.status == SolveStatus::Converged || sol.status == SolveStatus::MaxIterations);
     ours_fail += !ours_ok;
     ours_inl += ransac.inliers;
     ours_samples += ransac.iterations;
@@ -560,7 +565,7 @@ int main(int argc, char** argv) {
   std::printf("  RANSAC threshold %.1f px, cap %d, confidence %.3f\n", ransac_cfg.inlier_threshold_px,
               ransac_cfg.max_iterations, ransac_cfg.confidence);
   std::printf("  %-34s rot median %.4f mean %.4f deg; trans median %.4f mean %.4f m; %d failed; %.1f inliers; %.0f us\n",
-              "ours (ransac_pose + solve_pose)", pose_ours_rot_med, pose_ours_rot_mean, pose_ours_tr_med,
+              "ours (RobustPoseEstimator: ransac_pose, solve_pose, re-select, solve_pose)", pose_ours_rot_med, pose_ours_rot_mean, pose_ours_tr_med,
               pose_ours_tr_mean, ours_fail, ours_inl / trials, median(ours_us));
   std::printf("  %-34s rot median %.4f mean %.4f deg; trans median %.4f mean %.4f m; %d failed; %.1f inliers; %.0f us\n",
               "OpenCV (PnPRansac P3P + RefineLM)", pose_cv_rot_med, pose_cv_rot_mean, pose_cv_tr_med, pose_cv_tr_mean,

@@ -14,6 +14,8 @@ struct NormalEquations {
   PoseDelta g = PoseDelta::Zero();  // J^T W P^-1 e
   double cost = 0;
   int used = 0;  // associations that project
+  int inliers = 0;        // error within cfg.inlier_threshold_px
+  double inlier_sq = 0;   // their summed squared pixel error
 };
 
 // One IRLS pass: Huber weights from the current errors, then the weighted normal equations.
@@ -31,6 +33,10 @@ NormalEquations accumulate(const Association* a, int n, const MonoCamera* cams, 
     Jacobian J;
     if (!association_error(a[i], cams[a[i].camera], T, e, &J)) continue;
     const double is = inv_sigma[type], k = cfg.huber_k[type], e2 = e.squaredNorm();
+    if (e2 <= cfg.inlier_threshold_px * cfg.inlier_threshold_px) {
+      ++ne.inliers;
+      ne.inlier_sq += e2;
+    }
     double weight = 1;
     if (e2 <= k * k) {
       ne.cost += 0.5 * e2 * is * is;  // rho = r^2 / 2
@@ -136,7 +142,12 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera* cams, int
     }
     T = transform_from_delta(delta) * T;  // keep Delta near zero: no gimbal lock
     ++s.iterations;
-    if (delta.norm() < cfg.step_tolerance) status = SolveStatus::Converged;
+    // A step below tolerance changes cost and covariance only at second order: keep the ones just
+    // evaluated instead of linearising once more (a sixth of the solve's time).
+    if (delta.norm() < cfg.step_tolerance) {
+      status = SolveStatus::Converged;
+      break;
+    }
   }
 
   if (status == SolveStatus::Converged || status == SolveStatus::MaxIterations) {
@@ -150,18 +161,17 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera* cams, int
   s.cost = ne.cost;
   s.status = status;
 
-  double sum_sq = 0;
-  for (int i = 0; i < n; ++i) {
-    Eigen::Vector2d e;
-    const bool inlier = a[i].camera < ncams && association_error(a[i], cams[a[i].camera], T, e, nullptr) &&
-                        e.norm() <= cfg.inlier_threshold_px;
-    if (inlier_mask) inlier_mask[i] = inlier ? 1 : 0;
-    if (inlier) {
-      ++s.inliers;
-      sum_sq += e.squaredNorm();
+  if (inlier_mask) {  // the mask is at the returned pose exactly
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector2d e;
+      inlier_mask[i] = a[i].camera < ncams && association_error(a[i], cams[a[i].camera], T, e, nullptr) &&
+                               e.norm() <= cfg.inlier_threshold_px
+                           ? 1
+                           : 0;
     }
   }
-  s.inlier_rms_px = s.inliers > 0 ? std::sqrt(sum_sq / s.inliers) : 0;
+  s.inliers = ne.inliers;
+  s.inlier_rms_px = ne.inliers > 0 ? std::sqrt(ne.inlier_sq / ne.inliers) : 0;
   return s;
 }
 

@@ -18,7 +18,7 @@ struct SolverConfig {
   // Huber threshold on the pixel error norm per FeatureType; weight 1 below it, k/|e| above it.
   double huber_k[kFeatureTypeCount] = {1.5, 1.5, 3.0};   // px
   double sigma_px[kFeatureTypeCount] = {1.0, 1.0, 4.0};  // isotropic measurement noise, P_C = sigma^2 I
-  double step_tolerance = 1e-8;                          // converged when |Delta| falls below this
+  double step_tolerance = 1e-6;                          // converged when |Delta| falls below this (1 um, 1 urad)
   double inlier_threshold_px = 3.0;                      // for the reported inlier count, RMS and mask
   int min_associations = 6;
 };

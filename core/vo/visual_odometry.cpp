@@ -42,6 +42,7 @@ VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
   gray_r_.resize(px);
   blur_scratch_.resize(blur_scratch_size(calib.width));
   fast_scratch_.resize(px);
+  smooth_right_.resize(px);
   cam_.fx = calib.fx;
   cam_.fy = calib.fy;
   cam_.cx = calib.cx;
@@ -82,8 +83,16 @@ void VisualOdometry::extract(ConstImageU8 left, ConstImageU8 right, Frame& f) {
   }
   matches_.clear();
   match_stereo(left, right, f.keypoints, cfg_.stereo, matches_);
-  for (const StereoMatch& m : matches_) {
+  ImageU8 smooth_r = make_view(smooth_right_.data(), right.width, right.height, 1);
+  if (cfg_.lk_alignment) blur(right, smooth_r, cfg_.brief_blur, blur_scratch_);
+  for (StereoMatch& m : matches_) {
     const Keypoint& k = f.keypoints[std::size_t(m.left_index)];
+    if (cfg_.lk_alignment && m.right_y == k.y) {
+      float xr = k.x - m.disparity;
+      if (align_patch_1d(as_const(smooth), int(k.x), int(k.y), as_const(smooth_r), xr, int(k.y), cfg_.align) &&
+          k.x - xr > 0.1f)
+        m.disparity = k.x - xr;
+    }
     const Eigen::Vector3d pc = triangulate(stereo_geom_, k.x, k.y, m.disparity);
     const Eigen::Vector3d pv = calib_.T_vehicle_camera * pc;
     f.landmark[std::size_t(m.left_index)] = Eigen::Vector4d(pv.x(), pv.y(), pv.z(), 1.0);
@@ -223,9 +232,14 @@ void VisualOdometry::refine_subpixel(const Frame& prev, const Frame& live) {
       yl += by;
     }
     if (c[1][1] == UINT_MAX) continue;
-    const float ox = parabola_vertex(float(c[1][0]), float(c[1][1]), float(c[1][2]));
-    const float oy = parabola_vertex(float(c[0][1]), float(c[1][1]), float(c[2][1]));
-    assoc_[k].uv = Eigen::Vector2d(xl + ox, yl + oy);
+    float ux = float(xl), uy = float(yl);
+    const ConstImageU8 ps = make_view<const std::uint8_t>(prev.smooth.data(), W, H, 1);
+    const ConstImageU8 ls = make_view<const std::uint8_t>(live.smooth.data(), W, H, 1);
+    if (!cfg_.lk_alignment || !align_patch_2d(ps, xp, yp, ls, ux, uy, cfg_.align)) {
+      ux = float(xl) + parabola_vertex(float(c[1][0]), float(c[1][1]), float(c[1][2]));
+      uy = float(yl) + parabola_vertex(float(c[0][1]), float(c[1][1]), float(c[2][1]));
+    }
+    assoc_[k].uv = Eigen::Vector2d(ux, uy);
   }
 }
 

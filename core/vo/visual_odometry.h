@@ -19,6 +19,7 @@
 #include "core/image/blur.h"
 #include "core/image/image_view.h"
 #include "core/vo/stereo_matcher.h"
+#include "core/vo/subpixel_alignment.h"
 #include "core/vo/two_view_refinement.h"
 
 namespace dub4 {
@@ -40,6 +41,8 @@ struct VoConfig {
   bool stereo_refinement = true;  // final solve also uses the right image's observations
   bool two_view_ba = true;        // refine motion and points together over both stereo frames
   TwoViewConfig two_view;
+  bool lk_alignment = true;       // Lucas-Kanade sub-pixel alignment of stereo and temporal matches
+  AlignConfig align;
   StereoConfig stereo;
   RansacConfig ransac;
   SolverConfig solver;
@@ -91,7 +94,7 @@ class VisualOdometry {
   MonoCamera rig_[2];  // left and right cameras for the final stereo solve
   StereoGeometry stereo_geom_;
   BriefPattern pattern_;
-  std::vector<std::uint8_t> gray_l_, gray_r_, fast_scratch_;
+  std::vector<std::uint8_t> gray_l_, gray_r_, fast_scratch_, smooth_right_;
   std::vector<std::uint16_t> blur_scratch_;
   BoundedVector<Keypoint> raw_;
   BoundedVector<StereoMatch> matches_;
