@@ -57,6 +57,8 @@ VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
 void VisualOdometry::reset() {
   have_prev_ = false;
   velocity_ = Eigen::Isometry3d::Identity();
+  T_prev_key_ = Eigen::Isometry3d::Identity();
+  key_inliers_ = 0;
 }
 
 ConstImageU8 VisualOdometry::to_gray(ConstImageU8 img, std::vector<std::uint8_t>& buf) const {
@@ -252,7 +254,7 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
   }
   const ConstImageU8 gl = to_gray(left, gray_l_), gr = to_gray(right, gray_r_);
   Frame& live = frames_[live_];
-  const Frame& prev = frames_[1 - live_];
+  const Frame& prev = frames_[1 - live_];  // the keyframe
   extract(gl, gr, live);
   res.features = int(live.keypoints.size());
   res.stereo_matches = int(matches_.size());
@@ -265,11 +267,12 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
     return res;
   }
   index_live(live);
-  int n = associate(prev, live, velocity_, cfg_.window_px);
+  const Eigen::Isometry3d prior = velocity_ * T_prev_key_;  // predicted T_live_key
+  int n = associate(prev, live, prior, cfg_.window_px);
   RansacResult rr;
   bool ok = false;
   for (int attempt = 0; attempt < 2 && !ok; ++attempt) {
-    if (attempt == 1) n = associate(prev, live, Eigen::Isometry3d::Identity(), cfg_.wide_window_px);
+    if (attempt == 1) n = associate(prev, live, T_prev_key_, cfg_.wide_window_px);
     res.associations = n;
     if (n < cfg_.min_inliers) continue;
     if (cfg_.subpixel) refine_subpixel(prev, live);
@@ -321,23 +324,38 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
     }
     if (sol.status == SolveStatus::Converged || sol.status == SolveStatus::MaxIterations) {
       res.status = VoStatus::Ok;
-      res.T_k_km1 = sol.T_live_ref;
+      res.T_k_km1 = sol.T_live_ref * T_prev_key_.inverse();
       res.covariance = sol.covariance;
       res.inliers = sol.inliers;
       res.inlier_rms_px = sol.inlier_rms_px;
-      velocity_ = sol.T_live_ref;
+      velocity_ = res.T_k_km1;
     } else {
       res.status = VoStatus::SolverFailed;
     }
+    if (res.status == VoStatus::Ok) {
+      if (key_inliers_ == 0) key_inliers_ = sol.inliers;
+      T_prev_key_ = sol.T_live_ref;
+    }
+  }
+  // The live frame becomes the keyframe once the old one is far, turned away or poorly matched.
+  bool new_key = res.status != VoStatus::Ok;
+  if (!new_key) {
+    const double angle = Eigen::AngleAxisd(T_prev_key_.linear()).angle() * 180.0 / M_PI;
+    new_key = T_prev_key_.translation().norm() > cfg_.keyframe_distance_m || angle > cfg_.keyframe_angle_deg ||
+              res.inliers < cfg_.keyframe_min_inlier_ratio * key_inliers_;
   }
   if (res.status != VoStatus::Ok) velocity_ = Eigen::Isometry3d::Identity();
+  if (new_key) {
+    live_ = 1 - live_;
+    T_prev_key_ = Eigen::Isometry3d::Identity();
+    key_inliers_ = 0;
+  }
   since_node_ += res.T_k_km1.translation().norm();
   if (since_node_ >= cfg_.node_spacing_m) {
     res.new_node = true;
     since_node_ = 0;
   }
   res.distance_since_node = since_node_;
-  live_ = 1 - live_;
   return res;
 }
 

@@ -48,6 +48,10 @@ struct VoConfig {
   SolverConfig solver;
   int min_inliers = 15;
   double node_spacing_m = 1.0;  // one map node per metre travelled (thesis distance down-sampling)
+  // Keyframes: frames are matched against the last keyframe until it is this far away, so slow
+  // driving and stops do not pile up per-frame errors.
+  double keyframe_distance_m = 0.8, keyframe_angle_deg = 3.0;
+  double keyframe_min_inlier_ratio = 0.6;  // of the first match against the keyframe
 };
 
 enum class VoStatus : std::uint8_t { Ok, FirstFrame, TooFewMatches, RansacFailed, SolverFailed, BadInput };
@@ -102,6 +106,8 @@ class VisualOdometry {
   int live_ = 0;
   bool have_prev_ = false;
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_k_km1: the motion prior
+  Eigen::Isometry3d T_prev_key_ = Eigen::Isometry3d::Identity();  // previous frame relative to the keyframe
+  int key_inliers_ = 0;                                            // first inlier count against it
   double since_node_ = 0;
   // Association scratch.
   BoundedVector<Association> assoc_;
