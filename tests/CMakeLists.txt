@@ -31,3 +31,6 @@ target_link_libraries(test_geometry PRIVATE dub4_core)
 dub4_test(test_features features/test_image_ops.cpp features/test_fast.cpp features/test_bucketing.cpp
           features/test_brief.cpp features/test_no_alloc.cpp)
 target_link_libraries(test_features PRIVATE dub4_core)
+
+dub4_test(test_vo_parts vo/test_stereo_and_alignment.cpp vo/test_vo_kitti.cpp)
+target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)

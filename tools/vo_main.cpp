@@ -16,11 +16,13 @@
 namespace {
 
 const char* kUsage =
-    "usage: dub4-vo LOG [--out traj.txt] [--json] [--frames N]\n"
+    "usage: dub4-vo LOG [--out traj.txt] [--json] [--frames N] [--fast-threshold T] [--per-cell K]\n"
     "  runs stereo VO over the stereo log LOG; prints drift against the log's ground truth\n"
     "  (translational %% and deg/m over segments of 10-40 m, or 100-800 m for paths of 200 m or more)\n"
     "  and the per-frame time distribution. --out writes the trajectory in TUM format\n"
-    "  (t x y z qx qy qz qw, vehicle in the first frame's vehicle frame). --json prints one object.\n";
+    "  (t x y z qx qy qz qw, vehicle in the first frame's vehicle frame). --json prints one object.\n"
+    "  --fast-threshold and --per-cell override the detector threshold and features per grid cell.\n"
+    "  Raw (unrectified) rigs are rectified on the way in.\n";
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
@@ -33,7 +35,7 @@ double percentile(std::vector<double> v, double q) {
 int main(int argc, char** argv) {
   std::string log_dir, out;
   bool json = false;
-  int max_frames = -1;
+  int max_frames = -1, fast_threshold = -1, per_cell = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -45,6 +47,10 @@ int main(int argc, char** argv) {
       out = argv[++i];
     } else if (a == "--frames" && i + 1 < argc) {
       max_frames = std::atoi(argv[++i]);
+    } else if (a == "--fast-threshold" && i + 1 < argc) {
+      fast_threshold = std::atoi(argv[++i]);
+    } else if (a == "--per-cell" && i + 1 < argc) {
+      per_cell = std::atoi(argv[++i]);
     } else if (a[0] != '-' && log_dir.empty()) {
       log_dir = a;
     } else {
@@ -69,8 +75,8 @@ int main(int argc, char** argv) {
   const int ch = log.channels();
   std::vector<std::uint8_t> left(std::size_t(calib.width) * calib.height * ch), right(left.size());
   dub4::VoConfig cfg;
-  if (const char* t = std::getenv("DUB4_FAST_THRESHOLD")) cfg.fast.threshold = std::atoi(t);
-  if (const char* t = std::getenv("DUB4_PER_CELL")) cfg.buckets.per_cell = std::atoi(t);
+  if (fast_threshold > 0) cfg.fast.threshold = fast_threshold;
+  if (per_cell > 0) cfg.buckets.per_cell = per_cell;
   dub4::VisualOdometry vo(calib, cfg);
   dub4::host::PoseList est, gt;
   Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
