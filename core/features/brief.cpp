@@ -1,24 +1,12 @@
 #include "core/features/brief.h"
 
+#include "core/common/splitmix64.h"
+
 #include <algorithm>
 #include <cmath>
 
 namespace dub4 {
 namespace {
-
-class SplitMix64 {
- public:
-  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
-  std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-
- private:
-  std::uint64_t state_;
-};
 
 // round(sigma * z) with z ~ N(0, 1) approximated by (sum of 12 uniforms on [0, 1)) - 6, and
 // sigma = S / 5; fixed point with 32 fractional bits, so no floating point is involved.

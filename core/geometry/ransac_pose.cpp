@@ -1,5 +1,7 @@
 #include "core/geometry/ransac_pose.h"
 
+#include "core/common/splitmix64.h"
+
 #include <cmath>
 
 #include "core/geometry/p3p.h"
@@ -7,23 +9,6 @@
 
 namespace dub4 {
 namespace {
-
-// SplitMix64 (Steele, Lea & Flood 2014): a tiny, well-mixed generator, so results never depend on the
-// standard library's distributions.
-class SplitMix64 {
- public:
-  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
-  std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  int below(int n) { return static_cast<int>(next() % static_cast<std::uint64_t>(n)); }  // bias ~ n / 2^64
-
- private:
-  std::uint64_t state_;
-};
 
 bool can_be_sampled(const Association& a) { return a.X[3] != 0 && a.X.allFinite() && a.uv.allFinite(); }
 
