@@ -92,10 +92,25 @@ PinholeCamera StereoRenderer::camera(int index, const Eigen::Isometry3d& T_world
   return cam;
 }
 
+namespace {
+// atan2 to about 1e-5 rad (odd minimax polynomial on [0, 1] plus octant folding): the sky map's
+// columns are 6e-3 rad apart, so this is exact enough and several times cheaper than libm's.
+inline float fast_atan2(float y, float x) {
+  const float ax = std::fabs(x), ay = std::fabs(y);
+  const float mx = std::max(ax, ay), mn = std::min(ax, ay);
+  if (mx == 0.0f) return 0.0f;
+  const float a = mn / mx, s = a * a;
+  float r = ((((-0.0134804f * s + 0.0574773f) * s - 0.1212391f) * s + 0.1956359f) * s - 0.3329946f) * s * a + a;
+  if (ay > ax) r = 1.5707963f - r;
+  if (x < 0) r = 3.1415927f - r;
+  return y < 0 ? -r : r;
+}
+}  // namespace
+
 Vec3 StereoRenderer::sky_radiance(const Vec3& dir) const {
   // Baked sky (gradient, clouds, glow) from the lat-long map, plus the sun, which is too small to bake.
   const float up = std::clamp(-dir.z(), 0.0f, 1.0f);
-  float az = std::atan2(dir.y(), dir.x()) * float(0.5 / M_PI);
+  float az = fast_atan2(dir.y(), dir.x()) * float(0.5 / M_PI);
   if (az < 0) az += 1.0f;
   const float fx = az * kSkyW, fy = up * (kSkyH - 1);
   const int x0 = int(fx) % kSkyW, y0 = std::min(int(fy), kSkyH - 2), x1 = (x0 + 1) % kSkyW;
@@ -250,8 +265,8 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
     for (int c = 0; c < 2; ++c) {
       const Eigen::Matrix3f R_wc = cams[c].R_cw.transpose();
       const Vec3 C = cams[c].centre_w();
-      for (int y = 0; y < cams[c].height; y += 3)
-        for (int x = 0; x < cams[c].width; x += 3) {
+      for (int y = 0; y < cams[c].height; y += 4)
+        for (int x = 0; x < cams[c].width; x += 4) {
           const float iz = vis_[c].inv_depth[std::size_t(y) * cams[c].width + x];
           if (iz <= 1.0f / shadows_->max_distance()) continue;
           const Vec3 rc((x - cams[c].cx) / cams[c].fx, (y - cams[c].cy) / cams[c].fy, 1.0f);

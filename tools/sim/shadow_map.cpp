@@ -62,7 +62,13 @@ void SunShadows::prepare(const std::vector<Eigen::Vector3f>& points) {
     const float a = p.dot(e1_), b = p.dot(e2_);
     for (int k = 0; k < 4; ++k) {
       const float aa = a + ((k & 1) ? margin : -margin), bb = b + ((k & 2) ? margin : -margin);
-      wanted.push_back({std::int64_t(std::floor(aa / tile_m)), std::int64_t(std::floor(bb / tile_m))});
+      const std::pair<std::int64_t, std::int64_t> t{std::int64_t(std::floor(aa / tile_m)),
+                                                    std::int64_t(std::floor(bb / tile_m))};
+      // Neighbouring samples almost always fall in a tile just seen: skip those before sorting.
+      bool seen = false;
+      for (std::size_t r = wanted.size() > 8 ? wanted.size() - 8 : 0; r < wanted.size() && !seen; ++r)
+        seen = wanted[r] == t;
+      if (!seen) wanted.push_back(t);
     }
   }
   std::sort(wanted.begin(), wanted.end());

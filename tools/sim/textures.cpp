@@ -13,7 +13,7 @@ void Texture::build_mips() {
   while (levels_.back().size > 1) {
     const Level& src = levels_.back();
     const int n = src.size / 2;
-    Level dst{n, std::vector<Vec3>(std::size_t(n) * n)};
+    Level dst{n, std::vector<Eigen::Vector4f>(std::size_t(n) * n)};
     for (int y = 0; y < n; ++y)
       for (int x = 0; x < n; ++x) {
         const auto at = [&](int xx, int yy) { return src.texels[std::size_t(yy) * src.size + xx]; };
@@ -41,10 +41,10 @@ Vec3 Texture::sample(float u, float v, float footprint_m) const {
   const float tx = x - fx, ty = y - fy;
   const int x0 = int(fx) & mask, y0 = int(fy) & mask;
   const int x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
-  const Vec3* t = L.texels.data();
-  const Vec3 top = t[y0 * n + x0] + tx * (t[y0 * n + x1] - t[y0 * n + x0]);
-  const Vec3 bottom = t[y1 * n + x0] + tx * (t[y1 * n + x1] - t[y1 * n + x0]);
-  return top + ty * (bottom - top);
+  const Eigen::Vector4f* t = L.texels.data();
+  const Eigen::Vector4f top = t[y0 * n + x0] + tx * (t[y0 * n + x1] - t[y0 * n + x0]);
+  const Eigen::Vector4f bottom = t[y1 * n + x0] + tx * (t[y1 * n + x1] - t[y1 * n + x0]);
+  return (top + ty * (bottom - top)).head<3>();
 }
 
 namespace {

@@ -12,9 +12,12 @@ class Texture {
   // `size` texels square covering `tile_m` metres; `gen(x, y)` gives reflectance for texel (x, y).
   template <typename Gen>
   Texture(int size, float tile_m, Gen gen) : tile_m_(tile_m) {
-    Level base{size, std::vector<Eigen::Vector3f>(std::size_t(size) * size)};
+    Level base{size, std::vector<Eigen::Vector4f>(std::size_t(size) * size)};
     for (int y = 0; y < size; ++y)
-      for (int x = 0; x < size; ++x) base.texels[std::size_t(y) * size + x] = gen(x, y);
+      for (int x = 0; x < size; ++x) {
+        const Eigen::Vector3f v = gen(x, y);
+        base.texels[std::size_t(y) * size + x] = Eigen::Vector4f(v.x(), v.y(), v.z(), 0.0f);
+      }
     levels_.push_back(std::move(base));
     build_mips();
   }
@@ -26,7 +29,7 @@ class Texture {
  private:
   struct Level {
     int size;
-    std::vector<Eigen::Vector3f> texels;
+    std::vector<Eigen::Vector4f> texels;  // padded to 4 floats: one SIMD register per texel
   };
   void build_mips();
   float tile_m_ = 1;
