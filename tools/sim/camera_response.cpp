@@ -42,7 +42,7 @@ void CameraResponse::apply_optics(int camera, int frame, std::vector<Vec3>& rad,
   const int W = width_, H = height_;
   // Glare: a bright halo with a long tail around each light in view (scatter in the lens).
   for (const auto& g : glare) {
-    const int r = 80;  // the tail beyond is below a grey level
+    const int r = 64;  // the tail beyond adds under half a grey level
     for (int y = std::max(0, int(g.y) - r); y < std::min(H, int(g.y) + r); ++y)
       for (int x = std::max(0, int(g.x) - r); x < std::min(W, int(g.x) + r); ++x) {
         const float d2 = (x - g.x) * (x - g.x) + (y - g.y) * (y - g.y);

@@ -36,6 +36,7 @@ struct StereoRenderer::Lights {
   float fog_beta = 0;
   std::vector<Vec3> lamps_near;  // lamp positions near the rig this frame
   std::vector<bool> lamp_sodium;
+  std::vector<Vec3> lamp_colour;  // sodium or LED spectrum of each near lamp
 };
 
 namespace {
@@ -217,11 +218,11 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
       if (!L.lamps_near.empty()) {
         for (std::size_t k = 0; k < L.lamps_near.size(); ++k) {
           const Vec3 d = L.lamps_near[k] - P;
-          const float d2 = d.squaredNorm(), inv = 1.0f / std::sqrt(d2);
-          const float cos_s = n.dot(d) * inv;
-          if (cos_s <= 0) continue;
+          const float nd = n.dot(d);
+          if (nd <= 0) continue;  // lamp behind the surface
+          const float inv = 1.0f / std::sqrt(d.squaredNorm());
           const float down = std::max(0.0f, -d.z() * inv);  // light leaves the lamp mostly downwards
-          E += (L.lamp_sodium[k] ? L.sodium : L.led) * (cos_s * (0.15f + 0.85f * down) / d2);
+          E += L.lamp_colour[k] * (nd * inv * inv * inv * (0.15f + 0.85f * down));
         }
       }
       if (L.headlight.y() > 0) {
@@ -278,6 +279,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
   Lights& L = *lights_;
   L.lamps_near.clear();
   L.lamp_sodium.clear();
+  L.lamp_colour.clear();
   std::vector<GlareSource> glare[2];
   if (cond_.street_lamps) {
     const Vec3 C = cams[0].centre_w();
@@ -285,6 +287,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
       if ((lamp.position - C).norm() > 50) continue;  // beyond, a lamp adds < 1 lux
       L.lamps_near.push_back(lamp.position);
       L.lamp_sodium.push_back(lamp.sodium);
+      L.lamp_colour.push_back(lamp.sodium ? L.sodium : L.led);
       for (int c = 0; c < 2; ++c) {  // a lamp head in view, unoccluded, glares
         const Vec3 q = cams[c].R_cw * (lamp.position + Vec3(0, 0, -0.1f)) + cams[c].t_cw;
         if (q.z() < 1) continue;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "tools/sim/random.h"
 
@@ -28,10 +30,10 @@ Vec3 Texture::sample(float u, float v, float footprint_m) const {
   // Mip level = floor(log2(footprint / texel)), read off the float's exponent (no log call per pixel).
   const float ratio = footprint_m * float(levels_[0].size) / tile_m_;
   int level = 0;
-  if (ratio > 1.0f) {
-    int e;
-    std::frexp(ratio, &e);
-    level = std::min(int(levels_.size()) - 1, e - 1);
+  if (ratio >= 2.0f) {  // floor(log2(ratio)) is the float's unbiased exponent
+    std::uint32_t bits;
+    std::memcpy(&bits, &ratio, sizeof bits);
+    level = std::min(int(levels_.size()) - 1, int((bits >> 23) & 0xFF) - 127);
   }
   const Level& L = levels_[level];
   const int n = L.size, mask = n - 1;  // sizes are powers of two
