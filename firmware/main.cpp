@@ -5,25 +5,27 @@
 #include <cstring>
 #include <vector>
 
-#include "hal/log/stereo_log.h"
+#include "hal/camera/rectifying_source.h"
 
 int main(int argc, char** argv) {
   if (argc != 2 || !std::strcmp(argv[1], "--help")) {
     std::printf("usage: dub4 LOG_DIR\n  runs the pod pipeline on a stereo log (frame source only, for now)\n");
     return argc == 2 ? 0 : 2;
   }
-  dub4::hal::StereoLogReader log;
-  if (auto st = dub4::hal::StereoLogReader::open(argv[1], log); !st) {
+  // Raw (distorted) rigs are rectified with maps built here, once; rectified logs pass through.
+  dub4::hal::RectifyingSource source;
+  if (auto st = dub4::hal::RectifyingSource::open(argv[1], source); !st) {
     std::fprintf(stderr, "dub4: %s\n", st.message);
     return 1;
   }
-  const auto& c = log.calib();
+  const dub4::hal::StereoLogReader& log = source.log();
+  const auto& c = source.calib();
   const std::size_t bytes = std::size_t(c.width) * c.height * log.channels();
   std::vector<std::uint8_t> left(bytes), right(bytes);  // the only frame buffers, allocated once
   const auto t0 = std::chrono::steady_clock::now();
   double mean = 0;
   for (int i = 0; i < log.frame_count(); ++i) {
-    auto st = log.read_frame(i, dub4::make_view(left.data(), c.width, c.height, log.channels()),
+    auto st = source.read_frame(i, dub4::make_view(left.data(), c.width, c.height, log.channels()),
                              dub4::make_view(right.data(), c.width, c.height, log.channels()));
     if (!st) {
       std::fprintf(stderr, "dub4: frame %d: %s\n", i, st.message);

@@ -10,7 +10,7 @@
 namespace dub4::sim {
 
 // Bumped whenever rendering changes what a log looks like, so cached logs are not reused wrongly.
-constexpr const char* kSimVersion = "dub4-sim 1";
+constexpr const char* kSimVersion = "dub4-sim 2";
 
 struct RenderRequest {
   std::string condition = "overcast";
