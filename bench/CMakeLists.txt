@@ -46,3 +46,6 @@ if(DUB4_PEER_BENCH)
                     "libopencv-calib3d-dev libceres-dev).")
   endif()
 endif()
+
+add_executable(bench_graph bench_graph.cpp)
+target_link_libraries(bench_graph PRIVATE dub4_core dub4_warnings)

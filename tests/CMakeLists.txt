@@ -34,3 +34,7 @@ target_link_libraries(test_features PRIVATE dub4_core)
 
 dub4_test(test_vo_parts vo/test_stereo_and_alignment.cpp vo/test_vo_kitti.cpp)
 target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)
+
+dub4_test(test_graph graph/test_graph_search.cpp)
+target_link_libraries(test_graph PRIVATE dub4_core)
+target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
