@@ -1,3 +1,7 @@
-# SQLite experience graph and the compressed pod map bundle arrive with issue #4; see mapstore/README.md.
-add_library(dub4_mapstore INTERFACE)
-target_include_directories(dub4_mapstore INTERFACE ${PROJECT_SOURCE_DIR})
+# SQLite experience graph (host) and, later, the compressed pod map bundle. Knows nothing of hal.
+add_library(dub4_mapstore
+  landmark_blob.cpp
+  map_db.cpp
+)
+target_include_directories(dub4_mapstore PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(dub4_mapstore PUBLIC dub4_core SQLite::SQLite3 PRIVATE dub4_warnings)

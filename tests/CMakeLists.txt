@@ -38,3 +38,6 @@ target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)
 dub4_test(test_graph graph/test_graph_search.cpp)
 target_link_libraries(test_graph PRIVATE dub4_core)
 target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
+
+dub4_test(test_mapstore mapstore/test_map_db.cpp)
+target_link_libraries(test_mapstore PRIVATE dub4_mapstore SQLite::SQLite3)

@@ -1,0 +1,74 @@
+#include "mapstore/landmark_blob.h"
+
+#include <cstring>
+
+#include "core/common/crc32.h"
+
+namespace dub4::mapstore {
+namespace {
+
+constexpr std::uint16_t kVersion = 1;
+constexpr std::size_t kHeader = 12, kEntry = 16 + 4 + 32, kTrailer = 4;
+
+// Explicit little-endian (de)serialisation, so the blob is the same on every host.
+void put_u32(std::vector<std::uint8_t>& b, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) b.push_back(std::uint8_t(v >> (8 * i)));
+}
+void put_f32(std::vector<std::uint8_t>& b, float f) {
+  std::uint32_t v;
+  std::memcpy(&v, &f, 4);
+  put_u32(b, v);
+}
+std::uint32_t get_u32(const std::uint8_t* p) {
+  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+}
+float get_f32(const std::uint8_t* p) {
+  const std::uint32_t v = get_u32(p);
+  float f;
+  std::memcpy(&f, &v, 4);
+  return f;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms) {
+  std::vector<std::uint8_t> b;
+  b.reserve(kHeader + lms.size() * kEntry + kTrailer);
+  b.insert(b.end(), {'D', 'L', 'M', 'K', std::uint8_t(kVersion & 0xFF), std::uint8_t(kVersion >> 8), 0, 0});
+  put_u32(b, std::uint32_t(lms.size()));
+  for (const auto& l : lms) {
+    for (int i = 0; i < 4; ++i) put_f32(b, l.X[i]);
+    b.insert(b.end(), {std::uint8_t(l.type), 0, 0, 0});
+    for (std::uint64_t w : l.descriptor.bits)
+      for (int i = 0; i < 8; ++i) b.push_back(std::uint8_t(w >> (8 * i)));
+  }
+  put_u32(b, crc32(b.data(), b.size()));
+  return b;
+}
+
+std::string decode_landmarks(const std::uint8_t* p, std::size_t size, std::vector<StoredLandmark>& out) {
+  out.clear();
+  if (size < kHeader + kTrailer) return "landmark blob too short";
+  if (std::memcmp(p, "DLMK", 4) != 0) return "landmark blob: bad magic";
+  const unsigned version = unsigned(p[4]) | unsigned(p[5]) << 8;
+  if (version != kVersion) return "landmark blob: unsupported version " + std::to_string(version);
+  const std::uint32_t count = get_u32(p + 8);
+  if (size != kHeader + std::size_t(count) * kEntry + kTrailer)
+    return "landmark blob: size " + std::to_string(size) + " does not match " + std::to_string(count) + " landmarks";
+  if (crc32(p, size - kTrailer) != get_u32(p + size - kTrailer)) return "landmark blob: checksum mismatch";
+  out.resize(count);
+  const std::uint8_t* q = p + kHeader;
+  for (std::uint32_t k = 0; k < count; ++k, q += kEntry) {
+    for (int i = 0; i < 4; ++i) out[k].X[i] = get_f32(q + 4 * i);
+    if (q[16] >= kFeatureTypeCount) return "landmark blob: unknown feature type";
+    out[k].type = FeatureType(q[16]);
+    for (int w = 0; w < 4; ++w) {
+      std::uint64_t v = 0;
+      for (int i = 0; i < 8; ++i) v |= std::uint64_t(q[20 + 8 * w + i]) << (8 * i);
+      out[k].descriptor.bits[std::size_t(w)] = v;
+    }
+  }
+  return "";
+}
+
+}  // namespace dub4::mapstore

@@ -1,0 +1,27 @@
+#pragma once
+// One node's landmarks as a single little-endian, versioned BLOB with a CRC-32:
+//   "DLMK" | u16 version (1) | u16 reserved | u32 count | count x { f32 x, y, z, w | u8 type |
+//   u8[3] pad | u8[32] descriptor } | u32 crc32 of everything before it.
+// Positions are in the node's vehicle frame, homogeneous (w = 0: a point at infinity).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/features/keypoint.h"
+#include "core/geometry/association.h"
+
+namespace dub4::mapstore {
+
+struct StoredLandmark {
+  Eigen::Vector4f X = Eigen::Vector4f(0, 0, 0, 1);
+  FeatureType type = FeatureType::Brief;
+  Descriptor256 descriptor;
+};
+
+std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms);
+// Empty string on success, else what is wrong (bad magic, version, size, checksum).
+std::string decode_landmarks(const std::uint8_t* data, std::size_t size, std::vector<StoredLandmark>& out);
+
+}  // namespace dub4::mapstore

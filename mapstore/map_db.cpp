@@ -1,0 +1,274 @@
+#include "mapstore/map_db.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <cstring>
+#include <ctime>
+
+namespace dub4::mapstore {
+namespace {
+
+// Schema version 1. Forward migrations append to this list; never edit a released step.
+const char* const kMigrations[] = {
+    R"sql(
+CREATE TABLE map_meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE experiences (
+  id INTEGER PRIMARY KEY, uuid TEXT NOT NULL UNIQUE, created TEXT NOT NULL,
+  conditions TEXT NOT NULL DEFAULT '', source TEXT NOT NULL DEFAULT '');
+CREATE TABLE nodes (
+  id INTEGER PRIMARY KEY, experience INTEGER NOT NULL REFERENCES experiences(id) ON DELETE CASCADE,
+  sequence INTEGER NOT NULL, timestamp REAL NOT NULL, thumbnail BLOB, UNIQUE (experience, sequence));
+CREATE TABLE edges (
+  id INTEGER PRIMARY KEY, src INTEGER NOT NULL REFERENCES nodes(id) ON DELETE CASCADE,
+  dst INTEGER NOT NULL REFERENCES nodes(id) ON DELETE CASCADE, kind INTEGER NOT NULL CHECK (kind IN (0, 1)),
+  transform BLOB NOT NULL CHECK (length(transform) = 96), covariance BLOB NOT NULL CHECK (length(covariance) = 288));
+CREATE INDEX edges_src ON edges(src);
+CREATE INDEX edges_dst ON edges(dst);
+CREATE TABLE landmarks (node INTEGER PRIMARY KEY REFERENCES nodes(id) ON DELETE CASCADE, blob BLOB NOT NULL);
+CREATE TABLE paths (id INTEGER PRIMARY KEY, name TEXT NOT NULL DEFAULT '');
+CREATE TABLE path_edges (
+  path INTEGER NOT NULL REFERENCES paths(id) ON DELETE CASCADE, src INTEGER NOT NULL REFERENCES nodes(id),
+  dst INTEGER NOT NULL REFERENCES nodes(id), timestamp REAL NOT NULL);
+INSERT INTO map_meta VALUES ('format', 'dub4-map');
+)sql",
+};
+constexpr int kMigrationCount = int(sizeof(kMigrations) / sizeof(kMigrations[0]));
+static_assert(kMigrationCount == kSchemaVersion, "one migration per schema version");
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// A prepared statement that finalises itself.
+struct Stmt {
+  sqlite3_stmt* s = nullptr;
+  Stmt(sqlite3* db, const char* sql) { sqlite3_prepare_v2(db, sql, -1, &s, nullptr); }
+  ~Stmt() { sqlite3_finalize(s); }
+  explicit operator bool() const { return s != nullptr; }
+};
+
+}  // namespace
+
+MapDb::~MapDb() {
+  if (in_txn_) rollback();
+  if (db_) sqlite3_close(db_);
+}
+
+Result MapDb::exec(const char* sql) const {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    Result r = Result::error(path_ + ": " + (err ? err : sqlite3_errmsg(db_)));
+    sqlite3_free(err);
+    return r;
+  }
+  return {};
+}
+
+Result MapDb::open(const std::string& path, bool create) {
+  path_ = path;
+  const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0);
+  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
+    Result r = Result::error(path + ": cannot open: " + (db_ ? sqlite3_errmsg(db_) : "out of memory"));
+    sqlite3_close(db_);
+    db_ = nullptr;
+    return r;
+  }
+  sqlite3_busy_timeout(db_, 5000);
+  // Reading the schema first fails cleanly on a file that is not a database at all.
+  if (auto r = exec("PRAGMA foreign_keys = ON; PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;"); !r)
+    return Result::error(path + ": not a usable SQLite database (" + r.message + ")");
+  return migrate();
+}
+
+int MapDb::schema_version() const {
+  Stmt st(db_, "PRAGMA user_version");
+  return st && sqlite3_step(st.s) == SQLITE_ROW ? sqlite3_column_int(st.s, 0) : -1;
+}
+
+Result MapDb::migrate() {
+  const int v = schema_version();
+  if (v < 0) return Result::error(path_ + ": cannot read the schema version");
+  if (v > kSchemaVersion)
+    return Result::error(path_ + ": map schema version " + std::to_string(v) + " is newer than this build (" +
+                         std::to_string(kSchemaVersion) + ")");
+  if (v == 0) {  // empty file, or someone else's database
+    Stmt st(db_, "SELECT count(*) FROM sqlite_master");
+    if (!st || sqlite3_step(st.s) != SQLITE_ROW) return Result::error(path_ + ": cannot read the schema");
+    if (sqlite3_column_int(st.s, 0) != 0) return Result::error(path_ + ": not a dub4 map (foreign tables, no version)");
+  }
+  for (int step = v; step < kSchemaVersion; ++step) {
+    if (auto r = exec("BEGIN IMMEDIATE"); !r) return r;
+    Result r = exec(kMigrations[step]);
+    if (r) r = exec(("PRAGMA user_version = " + std::to_string(step + 1)).c_str());
+    if (!r) {
+      exec("ROLLBACK");
+      return r;
+    }
+    if (auto c = exec("COMMIT"); !c) return c;
+  }
+  return {};
+}
+
+Result MapDb::begin_experience(const std::string& uuid, const std::string& conditions, const std::string& source,
+                               std::int64_t& id) {
+  if (in_txn_) return Result::error(path_ + ": an experience is already being written");
+  if (auto r = exec("BEGIN IMMEDIATE"); !r) return r;
+  in_txn_ = true;
+  Stmt st(db_, "INSERT INTO experiences (uuid, created, conditions, source) VALUES (?, ?, ?, ?)");
+  const std::string created = now_utc();
+  sqlite3_bind_text(st.s, 1, uuid.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st.s, 2, created.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st.s, 3, conditions.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st.s, 4, source.c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": new experience: " + sqlite3_errmsg(db_));
+  id = sqlite3_last_insert_rowid(db_);
+  return {};
+}
+
+Result MapDb::add_node(std::int64_t experience, int sequence, double timestamp, std::int64_t& node_id) {
+  Stmt st(db_, "INSERT INTO nodes (experience, sequence, timestamp) VALUES (?, ?, ?)");
+  sqlite3_bind_int64(st.s, 1, experience);
+  sqlite3_bind_int(st.s, 2, sequence);
+  sqlite3_bind_double(st.s, 3, timestamp);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": add node: " + sqlite3_errmsg(db_));
+  node_id = sqlite3_last_insert_rowid(db_);
+  return {};
+}
+
+Result MapDb::add_edge(std::int64_t src, std::int64_t dst, EdgeKind kind, const Eigen::Isometry3d& T,
+                       const Eigen::Matrix<double, 6, 6>& cov) {
+  // Transform as the 3x4 [R | t] row-major, covariance 6x6 row-major; doubles in host order, which
+  // is little-endian on every target we build for (checked at compile time below).
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "map blobs are little-endian");
+  double tf[12], cv[36];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) tf[r * 4 + c] = T.matrix()(r, c);
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) cv[r * 6 + c] = cov(r, c);
+  Stmt st(db_, "INSERT INTO edges (src, dst, kind, transform, covariance) VALUES (?, ?, ?, ?, ?)");
+  sqlite3_bind_int64(st.s, 1, src);
+  sqlite3_bind_int64(st.s, 2, dst);
+  sqlite3_bind_int(st.s, 3, int(kind));
+  sqlite3_bind_blob(st.s, 4, tf, sizeof tf, SQLITE_TRANSIENT);
+  sqlite3_bind_blob(st.s, 5, cv, sizeof cv, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": add edge: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::put_landmarks(std::int64_t node, const std::vector<StoredLandmark>& lms) {
+  const std::vector<std::uint8_t> blob = encode_landmarks(lms);
+  Stmt st(db_, "INSERT OR REPLACE INTO landmarks (node, blob) VALUES (?, ?)");
+  sqlite3_bind_int64(st.s, 1, node);
+  sqlite3_bind_blob(st.s, 2, blob.data(), int(blob.size()), SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": landmarks: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::commit_experience() {
+  if (!in_txn_) return Result::error(path_ + ": no experience is being written");
+  in_txn_ = false;
+  if (auto r = exec("COMMIT"); !r) {
+    exec("ROLLBACK");
+    return r;
+  }
+  return {};
+}
+
+void MapDb::rollback() {
+  if (in_txn_) exec("ROLLBACK");
+  in_txn_ = false;
+}
+
+Result MapDb::experiences(std::vector<ExperienceInfo>& out) const {
+  out.clear();
+  Stmt st(db_, "SELECT id, uuid, created, conditions, source FROM experiences ORDER BY id");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  while (sqlite3_step(st.s) == SQLITE_ROW) {
+    ExperienceInfo e;
+    e.id = sqlite3_column_int64(st.s, 0);
+    e.uuid = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 1));
+    e.created = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 2));
+    e.conditions = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 3));
+    e.source = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 4));
+    out.push_back(e);
+  }
+  return {};
+}
+
+Result MapDb::landmarks(std::int64_t node, std::vector<StoredLandmark>& out) const {
+  Stmt st(db_, "SELECT blob FROM landmarks WHERE node = ?");
+  sqlite3_bind_int64(st.s, 1, node);
+  if (sqlite3_step(st.s) != SQLITE_ROW) return Result::error(path_ + ": node " + std::to_string(node) + " has no landmarks");
+  const auto* p = static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 0));
+  const std::string err = decode_landmarks(p, std::size_t(sqlite3_column_bytes(st.s, 0)), out);
+  if (!err.empty()) return Result::error(path_ + ": node " + std::to_string(node) + ": " + err);
+  return {};
+}
+
+Result MapDb::load_graph(GraphArrays& g) const {
+  g = GraphArrays{};
+  std::vector<std::vector<GraphEdge>> adj;
+  std::vector<std::int64_t> index_of;  // nodes.id -> index (ids are dense rowids; map by search)
+  {
+    Stmt st(db_, "SELECT id FROM nodes ORDER BY id");
+    while (st && sqlite3_step(st.s) == SQLITE_ROW) g.node_ids.push_back(sqlite3_column_int64(st.s, 0));
+  }
+  adj.resize(g.node_ids.size());
+  const auto index = [&](std::int64_t id) -> long {
+    auto it = std::lower_bound(g.node_ids.begin(), g.node_ids.end(), id);
+    return it != g.node_ids.end() && *it == id ? long(it - g.node_ids.begin()) : -1;
+  };
+  Stmt st(db_, "SELECT src, dst, kind, transform FROM edges ORDER BY id");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  while (sqlite3_step(st.s) == SQLITE_ROW) {
+    const long a = index(sqlite3_column_int64(st.s, 0)), b = index(sqlite3_column_int64(st.s, 1));
+    if (a < 0 || b < 0 || sqlite3_column_bytes(st.s, 3) != 96) return Result::error(path_ + ": malformed edge");
+    double tf[12];
+    std::memcpy(tf, sqlite3_column_blob(st.s, 3), sizeof tf);
+    GraphEdge e;
+    e.kind = EdgeKind(sqlite3_column_int(st.s, 2));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) e.T_from_to.matrix()(r, c) = tf[r * 4 + c];
+    e.to = std::uint32_t(b);
+    adj[std::size_t(a)].push_back(e);
+    e.to = std::uint32_t(a);
+    e.T_from_to = e.T_from_to.inverse();
+    adj[std::size_t(b)].push_back(e);
+  }
+  g.offsets.push_back(0);
+  for (const auto& list : adj) {
+    g.edges.insert(g.edges.end(), list.begin(), list.end());
+    g.offsets.push_back(std::uint32_t(g.edges.size()));
+  }
+  return {};
+}
+
+Result MapDb::verify() const {
+  {
+    Stmt st(db_, "PRAGMA integrity_check");
+    if (!st || sqlite3_step(st.s) != SQLITE_ROW ||
+        std::strcmp(reinterpret_cast<const char*>(sqlite3_column_text(st.s, 0)), "ok") != 0)
+      return Result::error(path_ + ": SQLite integrity check failed");
+  }
+  if (schema_version() != kSchemaVersion) return Result::error(path_ + ": unexpected schema version");
+  {
+    Stmt st(db_, "PRAGMA foreign_key_check");
+    if (st && sqlite3_step(st.s) == SQLITE_ROW) return Result::error(path_ + ": foreign key violation");
+  }
+  Stmt st(db_, "SELECT node, blob FROM landmarks");
+  std::vector<StoredLandmark> tmp;
+  while (st && sqlite3_step(st.s) == SQLITE_ROW) {
+    const std::string err = decode_landmarks(static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 1)),
+                                             std::size_t(sqlite3_column_bytes(st.s, 1)), tmp);
+    if (!err.empty()) return Result::error(path_ + ": node " + std::to_string(sqlite3_column_int64(st.s, 0)) + ": " + err);
+  }
+  return {};
+}
+
+}  // namespace dub4::mapstore

@@ -1,0 +1,76 @@
+#pragma once
+// The host's experience map in SQLite (thesis ch. 4): experiences, nodes, edges with 6-DOF transforms
+// and covariances, landmark BLOBs per node, paths. Versioned with PRAGMA user_version and forward
+// migrations; WAL journal with synchronous=NORMAL (never OFF), foreign keys on, and every write in a
+// transaction so a crash leaves only whole experiences. Knows nothing of hal.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/graph/graph_view.h"
+#include "mapstore/landmark_blob.h"
+
+struct sqlite3;
+
+namespace dub4::mapstore {
+
+struct Result {
+  bool ok = true;
+  std::string message;
+  static Result error(std::string m) { return {false, std::move(m)}; }
+  explicit operator bool() const { return ok; }
+};
+
+constexpr int kSchemaVersion = 1;
+
+struct ExperienceInfo {
+  std::int64_t id = 0;
+  std::string uuid, created, conditions, source;
+};
+
+// The graph as flat arrays, ready for a GraphView (edges stored in both directions).
+struct GraphArrays {
+  std::vector<std::int64_t> node_ids;  // GraphView index -> nodes.id
+  std::vector<std::uint32_t> offsets;
+  std::vector<GraphEdge, Eigen::aligned_allocator<GraphEdge>> edges;
+  GraphView view() const { return {offsets.data(), edges.data(), std::uint32_t(node_ids.size())}; }
+};
+
+class MapDb {
+ public:
+  MapDb() = default;
+  ~MapDb();
+  MapDb(const MapDb&) = delete;
+  MapDb& operator=(const MapDb&) = delete;
+
+  // Opens (create = true: creating if missing) and migrates to kSchemaVersion. A newer schema than
+  // this build knows, or a file that is not a dub4 map, is an error and the file is left untouched.
+  Result open(const std::string& path, bool create);
+  int schema_version() const;
+
+  // One experience is written inside one transaction: begin, add nodes/edges/landmarks, commit.
+  Result begin_experience(const std::string& uuid, const std::string& conditions, const std::string& source,
+                          std::int64_t& id);
+  Result add_node(std::int64_t experience, int sequence, double timestamp, std::int64_t& node_id);
+  Result add_edge(std::int64_t src, std::int64_t dst, EdgeKind kind, const Eigen::Isometry3d& T_src_dst,
+                  const Eigen::Matrix<double, 6, 6>& covariance);
+  Result put_landmarks(std::int64_t node, const std::vector<StoredLandmark>& landmarks);
+  Result commit_experience();
+  void rollback();  // also done by the destructor if an experience is open
+
+  Result experiences(std::vector<ExperienceInfo>& out) const;
+  Result landmarks(std::int64_t node, std::vector<StoredLandmark>& out) const;
+  Result load_graph(GraphArrays& out) const;
+  // Schema, foreign keys and landmark checksums; the first fault found is reported.
+  Result verify() const;
+
+ private:
+  Result exec(const char* sql) const;
+  Result migrate();
+  sqlite3* db_ = nullptr;
+  bool in_txn_ = false;
+  std::string path_;
+};
+
+}  // namespace dub4::mapstore
