@@ -41,3 +41,8 @@ target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
 dub4_test(test_mapstore mapstore/test_map_db.cpp)
 target_link_libraries(test_mapstore PRIVATE dub4_mapstore SQLite::SQLite3)
+
+dub4_test(test_map_tool mapstore/test_map_tool.cpp)
+target_link_libraries(test_map_tool PRIVATE dub4_mapstore dub4_sim)
+target_compile_definitions(test_map_tool PRIVATE DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>")
+add_dependencies(test_map_tool dub4-map)

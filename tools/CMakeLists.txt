@@ -10,3 +10,6 @@ target_link_libraries(dub4-import PRIVATE dub4_host dub4_hal dub4_warnings)
 
 add_executable(dub4-vo vo_main.cpp)
 target_link_libraries(dub4-vo PRIVATE dub4_core dub4_hal dub4_host dub4_warnings)
+
+add_executable(dub4-map map_main.cpp)
+target_link_libraries(dub4-map PRIVATE dub4_core dub4_hal dub4_host dub4_mapstore dub4_warnings)

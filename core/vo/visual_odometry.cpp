@@ -54,6 +54,11 @@ VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
   stereo_geom_ = {calib.fx, calib.fy, calib.cx, calib.cy, calib.baseline};
 }
 
+VoFrameView VisualOdometry::last_frame() const {
+  const Frame& f = frames_[last_];
+  return {f.keypoints.size(), f.keypoints.data(), f.descriptors.data(), f.has_descriptor.data(), f.landmark.data()};
+}
+
 void VisualOdometry::reset() {
   have_prev_ = false;
   velocity_ = Eigen::Isometry3d::Identity();
@@ -255,6 +260,7 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
   const ConstImageU8 gl = to_gray(left, gray_l_), gr = to_gray(right, gray_r_);
   Frame& live = frames_[live_];
   const Frame& prev = frames_[1 - live_];  // the keyframe
+  last_ = live_;
   extract(gl, gr, live);
   res.features = int(live.keypoints.size());
   res.stereo_matches = int(matches_.size());
@@ -353,7 +359,8 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
   since_node_ += res.T_k_km1.translation().norm();
   if (since_node_ >= cfg_.node_spacing_m) {
     res.new_node = true;
-    since_node_ = 0;
+    // Carry the remainder, so nodes average one per node_spacing_m whatever the frame spacing.
+    since_node_ = std::fmod(since_node_ - cfg_.node_spacing_m, cfg_.node_spacing_m);
   }
   res.distance_since_node = since_node_;
   return res;

@@ -67,12 +67,23 @@ struct VoResult {
   double distance_since_node = 0;
 };
 
+// Read-only view of the features of the frame process() last saw (valid until the next call): what a
+// map node stores as its landmarks.
+struct VoFrameView {
+  std::size_t count = 0;
+  const Keypoint* keypoints = nullptr;
+  const Descriptor256* descriptors = nullptr;
+  const std::uint8_t* has_descriptor = nullptr;
+  const Eigen::Vector4d* landmarks = nullptr;  // vehicle frame of that frame; w = 0: no stereo depth
+};
+
 class VisualOdometry {
  public:
   VisualOdometry(const StereoCalib& calib, const VoConfig& cfg);
   // left/right: width x height, 1 (gray) or 3 (RGB) channels, as the calib says.
   VoResult process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index);
   void reset();  // forget the previous frame (e.g. after a gap in the stream)
+  VoFrameView last_frame() const;
 
  private:
   struct Frame {
@@ -104,6 +115,7 @@ class VisualOdometry {
   BoundedVector<StereoMatch> matches_;
   Frame frames_[2];
   int live_ = 0;
+  int last_ = 0;  // slot of the frame process() last saw
   bool have_prev_ = false;
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_k_km1: the motion prior
   Eigen::Isometry3d T_prev_key_ = Eigen::Isometry3d::Identity();  // previous frame relative to the keyframe
