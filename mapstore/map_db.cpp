@@ -249,6 +249,15 @@ Result MapDb::load_graph(GraphArrays& g) const {
   return {};
 }
 
+Result MapDb::bytes_by_table(std::vector<std::pair<std::string, std::int64_t>>& out) const {
+  out.clear();
+  Stmt st(db_, "SELECT name, SUM(pgsize) FROM dbstat GROUP BY name ORDER BY 2 DESC, 1");
+  if (!st) return Result::error(path_ + ": table sizes unavailable: " + sqlite3_errmsg(db_));
+  while (sqlite3_step(st.s) == SQLITE_ROW)
+    out.push_back({reinterpret_cast<const char*>(sqlite3_column_text(st.s, 0)), sqlite3_column_int64(st.s, 1)});
+  return {};
+}
+
 Result MapDb::verify() const {
   {
     Stmt st(db_, "PRAGMA integrity_check");

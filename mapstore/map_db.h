@@ -62,6 +62,8 @@ class MapDb {
   Result experiences(std::vector<ExperienceInfo>& out) const;
   Result landmarks(std::int64_t node, std::vector<StoredLandmark>& out) const;
   Result load_graph(GraphArrays& out) const;
+  // Bytes on disk per table and index (SQLite's dbstat), largest first.
+  Result bytes_by_table(std::vector<std::pair<std::string, std::int64_t>>& out) const;
   // Schema, foreign keys and landmark checksums; the first fault found is reported.
   Result verify() const;
 

@@ -118,12 +118,22 @@ int info(const std::string& path, bool json) {
     std::vector<dub4::mapstore::StoredLandmark> lms;
     if (db.landmarks(id, lms)) landmarks += lms.size();
   }
-  if (json)
-    std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu}\n", exps.size(),
-                g.node_ids.size(), g.edges.size() / 2, landmarks);
-  else
-    std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks\n", path.c_str(), exps.size(),
-                g.node_ids.size(), g.edges.size() / 2, landmarks);
+  std::vector<std::pair<std::string, std::int64_t>> sizes;
+  if (auto s = db.bytes_by_table(sizes); !s) std::fprintf(stderr, "dub4-map: %s\n", s.message.c_str());
+  std::int64_t total = 0;
+  for (const auto& [name, bytes] : sizes) total += bytes;
+  if (json) {
+    std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, \"bytes\": %lld, "
+                "\"bytes_by_table\": {",
+                exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)total);
+    for (std::size_t i = 0; i < sizes.size(); ++i)
+      std::printf("%s\"%s\": %lld", i ? ", " : "", sizes[i].first.c_str(), (long long)sizes[i].second);
+    std::printf("}}\n");
+  } else {
+    std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks, %lld bytes\n", path.c_str(), exps.size(),
+                g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)total);
+    for (const auto& [name, bytes] : sizes) std::printf("  %-28s %12lld bytes\n", name.c_str(), (long long)bytes);
+  }
   return 0;
 }
 

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <thread>
 
@@ -48,6 +49,15 @@ TEST(MapTool, BuildsAnExperiencePerLogAndVerifies) {
   EXPECT_EQ(g.edges.size(), 2 * (g.node_ids.size() - 1));
   EXPECT_EQ(run(std::string(DUB4_MAP_TOOL) + " verify " + db), 0);
   EXPECT_NE(run(std::string(DUB4_MAP_TOOL) + " verify " + db + ".missing"), 0);
+  // info --json names the counts and the bytes the benchmarks rely on.
+  FILE* p = popen((std::string(DUB4_MAP_TOOL) + " info " + db + " --json").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[4096] = {0};
+  const std::size_t got = std::fread(buf, 1, sizeof buf - 1, p);
+  EXPECT_EQ(pclose(p), 0);
+  const std::string json(buf, got);
+  for (const char* key : {"\"experiences\": 1", "\"nodes\"", "\"edges\"", "\"landmarks\"", "\"bytes\"", "\"landmarks\": "})
+    EXPECT_NE(json.find(key), std::string::npos) << key << " missing in " << json;
   fs::remove_all(log);
   fs::remove(db);
 }
