@@ -214,7 +214,6 @@ Result MapDb::landmarks(std::int64_t node, std::vector<StoredLandmark>& out) con
 Result MapDb::load_graph(GraphArrays& g) const {
   g = GraphArrays{};
   std::vector<std::vector<GraphEdge>> adj;
-  std::vector<std::int64_t> index_of;  // nodes.id -> index (ids are dense rowids; map by search)
   {
     Stmt st(db_, "SELECT id FROM nodes ORDER BY id");
     while (st && sqlite3_step(st.s) == SQLITE_ROW) g.node_ids.push_back(sqlite3_column_int64(st.s, 0));

@@ -35,7 +35,6 @@ struct StereoRenderer::Lights {
   Vec3 to_sun = Vec3::UnitZ();
   float fog_beta = 0;
   std::vector<Vec3> lamps_near;  // lamp positions near the rig this frame
-  std::vector<bool> lamp_sodium;
   std::vector<Vec3> lamp_colour;  // sodium or LED spectrum of each near lamp
 };
 
@@ -278,7 +277,6 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
   }
   Lights& L = *lights_;
   L.lamps_near.clear();
-  L.lamp_sodium.clear();
   L.lamp_colour.clear();
   std::vector<GlareSource> glare[2];
   if (cond_.street_lamps) {
@@ -286,7 +284,6 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
     for (const Lamp& lamp : world_.lamps) {
       if ((lamp.position - C).norm() > 50) continue;  // beyond, a lamp adds < 1 lux
       L.lamps_near.push_back(lamp.position);
-      L.lamp_sodium.push_back(lamp.sodium);
       L.lamp_colour.push_back(lamp.sodium ? L.sodium : L.led);
       for (int c = 0; c < 2; ++c) {  // a lamp head in view, unoccluded, glares
         const Vec3 q = cams[c].R_cw * (lamp.position + Vec3(0, 0, -0.1f)) + cams[c].t_cw;
@@ -295,7 +292,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
         if (u < 0 || v < 0 || u >= cams[c].width || v >= cams[c].height) continue;
         const float iz = vis_[c].inv_depth[std::size_t(v) * cams[c].width + std::size_t(u)];
         if (iz > 1.0f / q.z() * 1.05f) continue;
-        glare[c].push_back({u, v, (lamp.sodium ? L.sodium : L.led) * (0.02f / (q.z() * q.z()))});
+        glare[c].push_back({u, v, L.lamp_colour.back() * (0.02f / (q.z() * q.z()))});
       }
     }
   }

@@ -183,10 +183,9 @@ void add_building(World& w, MeshBuilder& mb, Rng& rng, double s, double width, i
   }
 }
 
-void add_tree(World& w, MeshBuilder& mb, Rng& rng, const Vec2d& p) {
+void add_tree(MeshBuilder& mb, Rng& rng, const Vec2d& p) {
   const float trunk_h = float(rng.uniform(2.5, 4.5)), crown = float(rng.uniform(1.8, 3.2));
   const std::uint32_t id = mb.add_object(ObjectKind::Tree, Eigen::Vector3d(p.x(), p.y(), -trunk_h));
-  (void)w;
   mb.material(Material::Bark).object(id).flags(0);
   mb.prism(f2(p), float(rng.uniform(0.12, 0.25)), 7, -kKerbH, -trunk_h - crown * 0.8f);
   mb.material(Material::Foliage).flags(kFoliage);
@@ -384,14 +383,14 @@ World build_world(const WorldParams& params) {
           const std::uint32_t id = mb.add_object(ObjectKind::Hedge, Eigen::Vector3d(hp.x(), hp.y(), -0.7));
           mb.material(Material::Hedge).object(id).flags(0);
           mb.box(f2(hp), f2(rp.tangent), float(width / 2 - 0.3), 0.45f, -kKerbH, -1.3f, Material::Hedge);
-          add_tree(w, mb, brng, rp.p + side * (kPavementOuter + 4) * rp.right);
+          add_tree(mb, brng, rp.p + side * (kPavementOuter + 4) * rp.right);
         }
       } else {  // park with trees
         Rng brng(rng.next());
         for (double u = 2; u < width - 1; u += brng.uniform(4, 7)) {
           const double d = kPavementOuter + brng.uniform(2, 9);
           const RoutePoint rp = r.at(s + u);
-          if (r.distance_to_centreline(rp.p + side * d * rp.right) > d - 1) add_tree(w, mb, brng, rp.p + side * d * rp.right);
+          if (r.distance_to_centreline(rp.p + side * d * rp.right) > d - 1) add_tree(mb, brng, rp.p + side * d * rp.right);
         }
       }
       s += width + (rng.chance(0.3) ? rng.uniform(1, 4) : 0.2);
@@ -401,7 +400,7 @@ World build_world(const WorldParams& params) {
   for (double s = 10; s < L - 5; s += rng.uniform(18, 35)) {
     const int side = rng.chance(0.5) ? 1 : -1;
     if (in_junction(junctions, s, side, 3, L)) continue;
-    if (std::fabs(r.at(s).curvature) < 0.03) add_tree(w, mb, rng, r.at(s).p + side * 7.6 * r.at(s).right);
+    if (std::fabs(r.at(s).curvature) < 0.03) add_tree(mb, rng, r.at(s).p + side * 7.6 * r.at(s).right);
   }
   for (int k = 0; double(k) * 27.0 < L - 5; ++k) {
     const int side = (k % 2) ? 1 : -1;
