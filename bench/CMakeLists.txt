@@ -55,3 +55,7 @@ target_link_libraries(bench_ranking PRIVATE dub4_core dub4_warnings)
 
 add_executable(bench_bundle bench_bundle.cpp)
 target_link_libraries(bench_bundle PRIVATE dub4_mapstore dub4_warnings)
+
+# The virtual clock's cost model against this machine's timings (docs/BENCHMARKS.md, "cost model").
+add_executable(bench_frame_costs bench_frame_costs.cpp)
+target_link_libraries(bench_frame_costs PRIVATE dub4_pod dub4_pipeline dub4_hal dub4_core dub4_warnings)

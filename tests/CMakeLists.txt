@@ -71,6 +71,10 @@ dub4_test(test_eval_report eval/test_eval_report.cpp eval/test_report_json.cpp e
 # libpng reads back Chromium's screenshot of the report.
 target_link_libraries(test_eval_report PRIVATE dub4_eval_report PNG::PNG)
 
+# The global accuracy measure (thesis §7.4.3) on a small map in a real MapDb.
+dub4_test(test_global_accuracy eval/test_global_accuracy.cpp)
+target_link_libraries(test_global_accuracy PRIVATE dub4_eval_accuracy dub4_mapstore dub4_core)
+
 dub4_test(test_localiser localise/test_localiser.cpp localise/test_experience_policy.cpp)
 target_link_libraries(test_localiser PRIVATE dub4_runtime dub4_core)
 target_include_directories(test_localiser PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)

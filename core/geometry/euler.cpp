@@ -44,4 +44,17 @@ PoseDelta delta_from_transform(const Eigen::Isometry3d& T) {
   return d;
 }
 
+Eigen::Matrix<double, 6, 6> propagate_pose_covariance(const Eigen::Matrix<double, 6, 6>& cov, const Eigen::Isometry3d& M,
+                                                      const Eigen::Matrix<double, 6, 6>& motion_cov) {
+  const Eigen::Matrix3d R = M.linear();
+  const Eigen::Vector3d t = M.translation();
+  Eigen::Matrix3d tx;
+  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+  A.topLeftCorner<3, 3>() = R;
+  A.topRightCorner<3, 3>() = tx * R;
+  A.bottomRightCorner<3, 3>() = R;
+  return A * cov * A.transpose() + motion_cov;
+}
+
 }  // namespace dub4

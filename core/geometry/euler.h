@@ -24,4 +24,10 @@ Eigen::Isometry3d transform_from_delta(const PoseDelta& delta);
 // Inverse of transform_from_delta: the Delta with transform_from_delta(Delta) == T.
 PoseDelta delta_from_transform(const Eigen::Isometry3d& T);
 
+// Covariance of a left-perturbed pose (T_true = T(Delta) * T, Delta ~ N(0, cov)) carried through a motion:
+// for T_k_x = M * T_km1_x, with M = T_k_km1 of covariance motion_cov (also left-perturbed), to first order
+// cov_k = Ad(M) cov Ad(M)^T + motion_cov, Ad(M) = [R, [t]x R; 0, R] in (translation, rotation) order.
+Eigen::Matrix<double, 6, 6> propagate_pose_covariance(const Eigen::Matrix<double, 6, 6>& cov, const Eigen::Isometry3d& M,
+                                                      const Eigen::Matrix<double, 6, 6>& motion_cov);
+
 }  // namespace dub4

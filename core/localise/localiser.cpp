@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/geometry/euler.h"
+
 namespace dub4 {
 
 const char* ranking_policy_name(RankingPolicy p) { return p == RankingPolicy::Path ? "path" : "distance"; }
@@ -44,28 +46,25 @@ void Localiser::set_map(const GraphView& graph, const NodeLandmarkSource* landma
   source_ = landmarks;
 }
 
-void Localiser::seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot) {
+void Localiser::seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot, const Eigen::Matrix<double, 6, 6>& covariance) {
   node_ = node;
   T_node_robot_ = T_node_robot;
+  cov_ = covariance;
   open_loop_m_ = 0;
   fixed_since_seed_ = false;
   state_ = LocaliserState::Coasting;  // a seed is a prior, not a localisation
 }
 
-void Localiser::reset() {
-  state_ = LocaliserState::Uninitialised;
-  last_matched_ = PathRanker::kNotLocalised;
-  recent_.clear();
-  open_loop_m_ = 0;
-}
-
-int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const LiveFeature* live, int n_live, std::uint64_t frame) {
+int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
+                           const LiveFeature* live, int n_live, std::uint64_t frame) {
   live_ = live;
   n_live_ = n_live;
   frame_ = frame;
   n_ranked_ = 0;
   if (state_ == LocaliserState::Uninitialised || !source_) return 0;
   T_node_robot_ = T_node_robot_ * T_k_km1.inverse();
+  // T_k_node = T_k_km1 * T_km1_node: the old uncertainty moves through the motion, the motion's adds.
+  cov_ = propagate_pose_covariance(cov_, T_k_km1, motion_cov);
   open_loop_m_ += T_k_km1.translation().norm();
   // The region may be cut at capacity; the nearest hops are kept, which is what ranking wants anyway.
   search_.nodes_within(graph_, node_, T_node_robot_.inverse(), cfg_.search_radius_m, region_);
@@ -78,6 +77,8 @@ int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const LiveFeature* 
   if (!region_.empty()) {
     node_ = region_[nearest].node;
     T_node_robot_ = region_[nearest].T_robot_node.inverse();
+    // The covariance stays that of the robot's pose: re-anchoring changes the reference node only, through
+    // graph edges, whose own uncertainty is the map's, not this estimate's.
   }
   bool ranked = false;
   if (cfg_.policy == RankingPolicy::Path) {
@@ -90,7 +91,7 @@ int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const LiveFeature* 
     const NodePose& c = region_[order_[std::size_t(r)]];
     ranked_[std::size_t(r)] = c.node;
     prior_[std::size_t(r)] = c.T_robot_node;
-    slots_[std::size_t(r)] = AttemptSlot{c.node, NodeMatch{}, false, false};
+    slots_[std::size_t(r)] = AttemptSlot{c.node, NodeMatch{}, false, false, false, 0};
   }
   return n_ranked_;
 }
@@ -101,7 +102,9 @@ void Localiser::attempt(int rank, int worker) {
   s.ran = true;
   const MapLandmark* lms = nullptr;
   std::uint32_t count = 0;
-  if (!source_->landmarks(s.node, lms, count)) return;  // not loaded: a failed attempt
+  if (!source_->landmarks(s.node, lms, count)) return;  // not loaded: no observation of this node
+  s.available = true;
+  s.landmarks = count;
   // The stream depends on the frame and the node only: the same whichever worker runs it.
   const std::uint64_t seed = frame_ * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(s.node) + 1) * 0xBF58476D1CE4E5B9ull;
   s.match = matchers_[std::size_t(worker)]->match(live_, n_live_, lms, int(count), &prior_[std::size_t(rank)], cfg_.match, seed);
@@ -132,6 +135,10 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
     const AttemptSlot& s = slots_[std::size_t(r)];
     if (!s.ran) continue;
     ++out.attempts;
+    if (!s.available) {  // not an observation: W holds what was really tried
+      ++out.unavailable;
+      continue;
+    }
     const bool success = s.match.ok() && s.agrees;
     tried_.push_back({s.node, success});
     if (!success) continue;
@@ -144,12 +151,14 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
     state_ = open_loop_m_ > cfg_.lost_after_m ? LocaliserState::Lost : LocaliserState::Coasting;
     out.state = state_;
     out.open_loop_m = open_loop_m_;
+    out.covariance = cov_;
     return out;
   }
   const AttemptSlot& s = slots_[std::size_t(best)];
   node_ = last_matched_ = s.node;
   fixed_since_seed_ = true;
   T_node_robot_ = s.match.T_live_node.inverse();
+  cov_ = s.match.covariance;
   open_loop_m_ = 0;
   state_ = LocaliserState::Tracking;
   if (memory_.open_path() != PathMemory::kNone) memory_.record_match(node_);

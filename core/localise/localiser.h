@@ -7,7 +7,11 @@
 //                  worker); writes only that rank's slot, so any thread order gives the same result.
 //   end_frame(n):  combines slots 0..n-1 in rank order (most inliers wins, ties to the better rank),
 //                  applies the failure checks of §3.2.1, records path memory and recent attempts.
-// While no attempt succeeds the pose coasts on VO and the open-loop distance grows.
+// While no attempt succeeds the pose coasts on the motion it is given (VO's, or the caller's
+// constant-velocity model when VO failed), the open-loop distance grows, and so does the covariance:
+// each frame's motion covariance is added after transporting the old one through the motion (first
+// order on SE(3)). A candidate whose landmarks are not available (not in the pod's cache) is not an
+// observation: it is left out of the recent-attempt window W, so cache capacity cannot leak into Γ_path.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
@@ -60,6 +64,8 @@ struct AttemptSlot {
   std::uint32_t node = 0;
   NodeMatch match;
   bool ran = false, agrees = false;
+  bool available = false;       // the node's landmarks could be read (false: not cached; no observation)
+  std::uint32_t landmarks = 0;  // how many it has (what the attempt cost)
 };
 
 struct LocaliserOutput {
@@ -67,8 +73,11 @@ struct LocaliserOutput {
   bool localised = false;                 // this frame matched the map
   std::uint32_t node = 0;                 // the node the pose is relative to
   Eigen::Isometry3d T_node_robot = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // when localised
+  // Of T_node_robot^-1 (= T_live_node), in the solver's Delta coordinates (translation, rotation; left
+  // perturbation in the live frame): the match's when localised, grown by every motion since when not.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   int inliers = 0, candidates = 0, attempts = 0, successes = 0;
+  int unavailable = 0;                    // attempts whose node was not available (not in W)
   double open_loop_m = 0;                 // driven since the last localisation
   double inlier_rms_px = 0;
   MatchStatus best_failure = MatchStatus::TooFewAssociations;  // of the best-ranked attempt, when none succeeded
@@ -81,21 +90,26 @@ class Localiser {
   void set_map(const GraphView& graph, const NodeLandmarkSource* landmarks);
   PathMemory& path_memory() { return memory_; }
   const LocaliserConfig& config() const { return cfg_; }
-  void set_policy(RankingPolicy p) { cfg_.policy = p; }
-  // Where the robot starts: on `node`, at T_node_robot (the configured start, or place recognition).
-  void seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot);
-  void reset();
+  // Where the robot starts: on `node`, at T_node_robot (the configured start, or place recognition),
+  // with that prior's covariance.
+  void seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot,
+            const Eigen::Matrix<double, 6, 6>& covariance = Eigen::Matrix<double, 6, 6>::Zero());
 
-  // T_k_km1: VO's motion since the previous frame (identity when VO failed); live: this frame's features.
+  // T_k_km1: the motion since the previous frame (VO's, or a constant-velocity guess when VO failed),
+  // motion_cov its covariance (Delta coordinates of T_k_km1); live: this frame's features.
   // Returns the number of ranked candidates available for attempts.
-  int begin_frame(const Eigen::Isometry3d& T_k_km1, const LiveFeature* live, int n_live, std::uint64_t frame_index);
-  std::uint32_t candidate(int rank) const { return ranked_[std::size_t(rank)]; }
+  int begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov, const LiveFeature* live,
+                  int n_live, std::uint64_t frame_index);
   void attempt(int rank, int worker);
   LocaliserOutput end_frame(int attempts_run);
   const AttemptSlot& slot(int rank) const { return slots_[std::size_t(rank)]; }
+  const Eigen::Isometry3d& prior(int rank) const { return prior_[std::size_t(rank)]; }  // T_live_node guess of rank
+  const LiveFeature* live() const { return live_; }
   LocaliserState state() const { return state_; }
   std::uint32_t current_node() const { return node_; }
   const Eigen::Isometry3d& T_node_robot() const { return T_node_robot_; }  // latest estimate or VO prior
+  const Eigen::Matrix<double, 6, 6>& covariance() const { return cov_; }     // of T_node_robot (see LocaliserOutput)
+  int live_count() const { return n_live_; }
 
  private:
   LocaliserConfig cfg_;
@@ -119,6 +133,7 @@ class Localiser {
   std::uint32_t node_ = 0;                                     // the pose's reference: nearest node
   std::uint32_t last_matched_ = PathRanker::kNotLocalised;     // n_k of Γ_path's prior
   Eigen::Isometry3d T_node_robot_ = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 6, 6> cov_ = Eigen::Matrix<double, 6, 6>::Zero();
   double open_loop_m_ = 0;
   bool fixed_since_seed_ = false;  // a localisation since seed(): check (iv) has a reference
   const LiveFeature* live_ = nullptr;

@@ -147,7 +147,10 @@ NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandm
   out.inliers = s.inliers;
   out.inlier_rms_px = s.inlier_rms_px;
   if (!ok) out.status = MatchStatus::RansacFailed;
-  else if (s.status != SolveStatus::Converged && s.status != SolveStatus::MaxIterations) out.status = MatchStatus::NotConverged;
+  // Check (i) of §3.2.1: the solve must converge; one stopped at its iteration limit has not.
+  else if (s.status != SolveStatus::Converged &&
+           (s.status != SolveStatus::MaxIterations || cfg.iteration_limit_fails))
+    out.status = MatchStatus::NotConverged;
   else if (s.inliers < cfg.min_inliers) out.status = MatchStatus::TooFewInliers;
   else if (s.inlier_rms_px > cfg.max_inlier_rms_px) out.status = MatchStatus::HighRms;
   else out.status = MatchStatus::Ok;

@@ -26,6 +26,7 @@ struct NodeMatchConfig {
   float ratio = 0.85f;       // best < ratio * second best
   int min_inliers = 25;      // failure check (iii) of §3.2.1
   double max_inlier_rms_px = 1.5;  // failure check (ii)
+  bool iteration_limit_fails = true;  // failure check (i): a solve stopped at max_iterations has not converged
   double max_range_m = 60;   // landmarks further than this from the live camera are not tried
   RansacConfig ransac{2.0, 0.999, 200, 12};
   SolverConfig solver;

@@ -1,6 +1,9 @@
 #include "firmware/pipeline/frame_pipeline.h"
 
+#include "core/geometry/euler.h"
+
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace dub4::pipeline {
@@ -54,8 +57,28 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
 }
 
 const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
-                                          const runtime::Deadline& deadline) {
+                                          const runtime::FrameClock& clock, runtime::Clock::time_point t_in) {
   out_.vo = vo_.process(left, right, frame_index);
+  // The motion the localiser carries its prior with. VO's when it worked; when it failed, coast on a
+  // constant-velocity model (the last good motion) whose uncertainty grows with every such frame.
+  out_.constant_velocity = false;
+  if (out_.vo.status == VoStatus::Ok) {
+    out_.motion = out_.vo.T_k_km1;
+    out_.motion_cov = out_.vo.covariance;
+    last_motion_ = out_.motion;
+    have_motion_ = true;
+  } else if (have_motion_ && out_.vo.status != VoStatus::FirstFrame) {
+    out_.motion = last_motion_;
+    out_.constant_velocity = true;
+    const double st = cfg_.coast_sigma_m + cfg_.coast_sigma_fraction * last_motion_.translation().norm();
+    const double sr = cfg_.coast_sigma_deg * M_PI / 180 +
+                      cfg_.coast_sigma_fraction * Eigen::AngleAxisd(last_motion_.linear()).angle();
+    out_.motion_cov.setZero();
+    out_.motion_cov.diagonal() << st * st, st * st, st * st, sr * sr, sr * sr, sr * sr;
+  } else {
+    out_.motion.setIdentity();  // the first frame (or after a restart): nothing has moved yet
+    out_.motion_cov.setZero();
+  }
   out_.map_fault = false;
   if (!loc_) return out_;
   const VoFrameView f = vo_.last_frame();
@@ -63,9 +86,9 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
   for (std::size_t k = 0; k < f.count && std::size_t(n) < live_.size(); ++k)
     if (f.has_descriptor[k])
       live_[std::size_t(n++)] = {Eigen::Vector2f(f.keypoints[k].x, f.keypoints[k].y), FeatureType::Brief, f.descriptors[k]};
-  out_.motion = out_.vo.status == VoStatus::Ok ? out_.vo.T_k_km1 : Eigen::Isometry3d::Identity();
   out_.node_before = loc_->current_node();
   out_.T_before = loc_->T_node_robot() * out_.motion.inverse();
+  out_.cov_before = propagate_pose_covariance(loc_->covariance(), out_.motion, out_.motion_cov);  // as begin_frame will
   if (loc_->state() != LocaliserState::Uninitialised) {
     const mapstore::BundleStatus st = bundle_.prefetch(out_.node_before, out_.T_before.inverse(),
                                                        cfg_.localiser.search_radius_m + cfg_.prefetch_margin_m);
@@ -75,7 +98,8 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
       map_problem_ = st;
     }
   }
-  out_.loc = runner_->process(out_.motion, live_.data(), n, frame_index, deadline);
+  out_.loc = runner_->process(out_.motion, out_.motion_cov, live_.data(), n, frame_index,
+                              clock.localisation(t_in, out_.vo.features), clock);
   return out_;
 }
 

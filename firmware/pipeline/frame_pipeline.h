@@ -10,6 +10,7 @@
 #include "core/camera/stereo_calib.h"
 #include "core/localise/localiser.h"
 #include "core/vo/visual_odometry.h"
+#include "firmware/runtime/frame_clock.h"
 #include "firmware/runtime/localisation_runner.h"
 #include "mapstore/map_bundle.h"
 
@@ -21,14 +22,21 @@ struct PipelineConfig {
   mapstore::BundleCapacity bundle;  // as the pod configuration (firmware/config/pod.yml) defaults it
   runtime::PoolConfig pool;
   double prefetch_margin_m = 5;  // beyond the search radius: the robot moves before the next prefetch
+  // When VO fails the robot is assumed to keep the last good VO motion (constant velocity), with this
+  // much added uncertainty per frame (1 sigma): its share of the last motion, plus a floor.
+  double coast_sigma_fraction = 0.2;  // of the last motion's translation and rotation
+  double coast_sigma_m = 0.02, coast_sigma_deg = 0.2;
 };
 
 struct FrameOutput {
   VoResult vo;
   runtime::FrameLocalisation loc;
   Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();  // T_k_km1 fed to the localiser
+  Eigen::Matrix<double, 6, 6> motion_cov = Eigen::Matrix<double, 6, 6>::Zero();  // its covariance
+  bool constant_velocity = false;                              // VO failed: motion is the last good one
   std::uint32_t node_before = 0;                               // localiser's node before this frame
   Eigen::Isometry3d T_before = Eigen::Isometry3d::Identity();  // its prior pose at this frame
+  Eigen::Matrix<double, 6, 6> cov_before = Eigen::Matrix<double, 6, 6>::Zero();  // that prior's covariance
   bool map_fault = false;                                      // a node record was bad or I/O failed
 };
 
@@ -44,11 +52,13 @@ class FramePipeline {
   // The camera jumped (a replayed log restarts): forget VO's previous frame and start from `node` again.
   void restart(std::uint32_t node) {
     vo_.reset();
+    have_motion_ = false;
     if (loc_) loc_->seed(node, Eigen::Isometry3d::Identity());
   }
 
+  // t_in: when the frame came in (the wall clock's reference; ignored by the virtual clock).
   const FrameOutput& process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
-                             const runtime::Deadline& deadline);
+                             const runtime::FrameClock& clock, runtime::Clock::time_point t_in);
   VoFrameView features() const { return vo_.last_frame(); }
   mapstore::MapBundle& bundle() { return bundle_; }
   Localiser& localiser() { return *loc_; }
@@ -69,6 +79,8 @@ class FramePipeline {
   std::vector<PathEdge> path_scratch_;
   FrameOutput out_;
   mapstore::BundleStatus map_problem_;
+  bool have_motion_ = false;  // last_motion_ holds VO's last good motion
+  Eigen::Isometry3d last_motion_ = Eigen::Isometry3d::Identity();
 };
 
 }  // namespace dub4::pipeline

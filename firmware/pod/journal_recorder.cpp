@@ -17,11 +17,10 @@ journal::NodeRef JournalRecorder::ref(std::uint32_t node) const {
   return {e.experience, e.sequence};
 }
 
-void JournalRecorder::frame(double time, const Eigen::Isometry3d& motion, const Eigen::Matrix<double, 6, 6>& vo_cov,
-                            bool vo_new_node, const VoFrameView& f, const LocaliserOutput& out, std::uint32_t node_before,
-                            const Eigen::Isometry3d& T_before, double step_m) {
+void JournalRecorder::frame(double time, const pipeline::FrameOutput& fo, const VoFrameView& f) {
   features_ = &f;
-  policy_.frame(time, motion, vo_cov, vo_new_node, out, node_before, T_before, step_m);
+  const LocaliserOutput& out = fo.loc.out;
+  policy_.frame(time, fo.motion, fo.motion_cov, fo.vo.new_node, out, fo.node_before, fo.T_before, fo.cov_before);
   if (!out.localised) return;
   const journal::NodeRef here = ref(out.node);
   if (have_last_ && here != last_) journal_.add_path_edge(last_, here, time);
@@ -29,7 +28,8 @@ void JournalRecorder::frame(double time, const Eigen::Isometry3d& motion, const 
   have_last_ = true;
 }
 
-void JournalRecorder::begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anchor_first, double time) {
+void JournalRecorder::begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anchor_first,
+                            const Eigen::Matrix<double, 6, 6>& /*cov_anchor_first: journal schema 3*/, double time) {
   recording_ = journal_.begin_experience(ref(anchor), T_anchor_first, time, "");  // false: full, counted there
   stretch_path_.clear();
   have_tail_ = have_last_;  // the path enters the stretch from the last localised map node
@@ -50,11 +50,14 @@ void JournalRecorder::add_node(double time, const Eigen::Isometry3d& T_prev_this
   have_tail_ = true;
 }
 
-void JournalRecorder::end(bool resumed, std::uint32_t resume_node, const Eigen::Isometry3d& T_last_resume, double) {
+void JournalRecorder::end(bool resumed, std::uint32_t resume_node, const Eigen::Isometry3d& T_last_resume,
+                          const Eigen::Matrix<double, 6, 6>& /*cov_last_resume: journal schema 3*/, double length_m) {
   const bool taken =
       recording_ && journal_.end_experience(resumed, resumed ? ref(resume_node) : journal::NodeRef{}, T_last_resume);
   recording_ = false;
   if (!taken) return;  // every node dropped: the path goes from the last map node to the resume node
+  ++handed_over_;
+  metres_ += length_m;
   for (const journal::PathEdgeRecord& e : stretch_path_) journal_.add_path_edge(e.from, e.to, e.time);
   last_ = tail_;  // frame() adds the edge on to the resume node
   have_last_ = true;

@@ -7,6 +7,7 @@
 #include "core/localise/experience_policy.h"
 #include "core/vo/visual_odometry.h"
 #include "firmware/journal/pod_journal.h"
+#include "firmware/pipeline/frame_pipeline.h"
 #include "mapstore/map_bundle.h"
 
 namespace dub4::pod {
@@ -16,15 +17,20 @@ class JournalRecorder final : public ExperienceSink {
   JournalRecorder(journal::PodJournal& journal, const mapstore::MapBundle& bundle, double min_length_m,
                   int max_landmarks_per_node);
 
-  void frame(double time, const Eigen::Isometry3d& motion, const Eigen::Matrix<double, 6, 6>& vo_cov, bool vo_new_node,
-             const VoFrameView& features, const LocaliserOutput& out, std::uint32_t node_before,
-             const Eigen::Isometry3d& T_before, double step_m);
+  // One frame of the pipeline (firmware/pipeline): its motion, VO's node decision, the localiser's
+  // output and its prior before the attempts; features: the frame's (pipeline.features()).
+  void frame(double time, const pipeline::FrameOutput& f, const VoFrameView& features);
   void finish() { policy_.finish(); }
+  // Experiences the journal took at their end, and their length (the motion's metres).
+  int experiences_handed_over() const { return handed_over_; }
+  double metres_handed_over() const { return metres_; }
 
  private:
-  void begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anchor_first, double time) override;
+  void begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anchor_first, const Eigen::Matrix<double, 6, 6>& cov_anchor_first,
+             double time) override;
   void add_node(double time, const Eigen::Isometry3d& T_prev_this, const Eigen::Matrix<double, 6, 6>& cov) override;
-  void end(bool resumed, std::uint32_t resume_node, const Eigen::Isometry3d& T_last_resume, double length_m) override;
+  void end(bool resumed, std::uint32_t resume_node, const Eigen::Isometry3d& T_last_resume,
+           const Eigen::Matrix<double, 6, 6>& cov_last_resume, double length_m) override;
   void abandon() override;
   journal::NodeRef ref(std::uint32_t node) const;
 
@@ -42,6 +48,8 @@ class JournalRecorder final : public ExperienceSink {
   BoundedVector<journal::PathEdgeRecord> stretch_path_;
   bool have_tail_ = false;
   journal::NodeRef tail_;
+  int handed_over_ = 0;
+  double metres_ = 0;
 };
 
 }  // namespace dub4::pod

@@ -7,8 +7,10 @@ namespace dub4::runtime {
 LocalisationRunner::LocalisationRunner(Localiser& localiser, const PoolConfig& pool) : loc_(localiser), pool_(pool) {}
 
 Micros LocalisationRunner::run_attempt(int rank, int worker, void* ctx) noexcept {
-  static_cast<LocalisationRunner*>(ctx)->loc_.attempt(rank, worker);
-  return Micros(1000);  // virtual cost: every attempt counts the same, so eval's rounds are reproducible
+  auto* self = static_cast<LocalisationRunner*>(ctx);
+  self->loc_.attempt(rank, worker);
+  // Modelled from what the attempt matched, never timed: virtual rounds are the same on every run.
+  return self->clock_->attempt_cost(self->loc_.live_count(), int(self->loc_.slot(rank).landmarks));
 }
 
 // Stop after a round that already localised: later rounds hold worse-ranked candidates (fig. 5.2).
@@ -22,10 +24,12 @@ bool LocalisationRunner::localised(int rounds_done, void* ctx) noexcept {
   return false;
 }
 
-FrameLocalisation LocalisationRunner::process(const Eigen::Isometry3d& T_k_km1, const LiveFeature* live, int n_live,
-                                              std::uint64_t frame_index, const Deadline& deadline) {
+FrameLocalisation LocalisationRunner::process(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
+                                              const LiveFeature* live, int n_live, std::uint64_t frame_index,
+                                              const Deadline& deadline, const FrameClock& clock) {
   FrameLocalisation f;
-  const int n = loc_.begin_frame(T_k_km1, live, n_live, frame_index);
+  clock_ = &clock;
+  const int n = loc_.begin_frame(T_k_km1, motion_cov, live, n_live, frame_index);
   if (n > 0) f.rounds = pool_.run(n, &run_attempt, this, deadline, &localised);
   f.out = loc_.end_frame(f.rounds.jobs_run);
   return f;

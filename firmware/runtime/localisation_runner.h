@@ -3,6 +3,7 @@
 // attempts N_p at a time for up to N_r rounds within the deadline, the Localiser combines the slots in
 // rank order. Pod and dub4-eval both drive localisation through this, so they cannot drift apart.
 #include "core/localise/localiser.h"
+#include "firmware/runtime/frame_clock.h"
 #include "firmware/runtime/worker_pool.h"
 
 namespace dub4::runtime {
@@ -17,8 +18,11 @@ class LocalisationRunner {
   // The localiser must have been built with max_workers >= pool threads and max_attempts >= N_p * N_r.
   LocalisationRunner(Localiser& localiser, const PoolConfig& pool);
 
-  FrameLocalisation process(const Eigen::Isometry3d& T_k_km1, const LiveFeature* live, int n_live,
-                            std::uint64_t frame_index, const Deadline& deadline);
+  // deadline: when the rounds must end (FrameClock::localisation); clock: what an attempt costs on a
+  // virtual deadline (a wall deadline times the attempts instead).
+  FrameLocalisation process(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
+                            const LiveFeature* live, int n_live, std::uint64_t frame_index, const Deadline& deadline,
+                            const FrameClock& clock);
   const WorkerPool& pool() const { return pool_; }
 
  private:
@@ -26,6 +30,7 @@ class LocalisationRunner {
   static bool localised(int rounds_done, void* ctx) noexcept;
   Localiser& loc_;
   WorkerPool pool_;
+  const FrameClock* clock_ = nullptr;  // of the frame being run
 };
 
 }  // namespace dub4::runtime

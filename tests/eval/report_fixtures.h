@@ -43,17 +43,25 @@ inline void add_loop(TraverseResult& t, int frames, std::pair<int, int> fail1, s
 
 // Two settings: (path, 2, 1) twice, then (distance, 4, 1). The headline pools the first two:
 // P(x>5) = (8 + 25 + 30) / 300 = 0.21, P(x>20) = (25 + 30) / 300 = 0.18333,
-// RMS lateral = sqrt((100 * 0.2^2 + 300 * 0.4^2) / 400) = sqrt(0.13).
+// RMS lateral = sqrt((100 * 0.2^2 + 300 * 0.4^2) / 400) = sqrt(0.13). The global RMS pools over the
+// frames scored globally (a: 80 of 100 reach the reference): lateral = sqrt((80 * 0.5^2 + 300 * 0.3^2)
+// / 380) = sqrt(47 / 380), longitudinal sqrt((80 * 0.6^2 + 300 * 0.2^2) / 380) = sqrt(40.8 / 380),
+// heading sqrt((80 * 1.5^2 + 300 * 2.5^2) / 380) = sqrt(2055 / 380); 20 frames without reference.
 inline EvalReport two_setting_report() {
   EvalReport r;
   r.title = "two settings";
   r.map_description = "1 experience (sunny), 120 nodes";
   TraverseResult a = traverse("a", "sunny", "path", 2, 1, 100, {3, 8, 25});
   a.frames = 100, a.rms_lateral_m = 0.2, a.rms_longitudinal_m = 0.1, a.rms_heading_deg = 1.0;
+  a.frames_without_reference = 20, a.reference_experience = 1;
+  a.rms_lateral_global_m = 0.5, a.rms_longitudinal_global_m = 0.6, a.rms_heading_global_deg = 1.5;
   TraverseResult b = traverse("b", "overcast", "path", 2, 1, 200, {30});
   b.frames = 300, b.rms_lateral_m = 0.4, b.rms_longitudinal_m = 0.3, b.rms_heading_deg = 2.0;
+  b.reference_experience = 1;
+  b.rms_lateral_global_m = 0.3, b.rms_longitudinal_global_m = 0.2, b.rms_heading_global_deg = 2.5;
   TraverseResult c = traverse("c", "night", "distance", 4, 1, 100, {50});
   c.frames = 50, c.rms_lateral_m = 9, c.rms_longitudinal_m = 9, c.rms_heading_deg = 9;
+  c.rms_lateral_global_m = 9, c.rms_longitudinal_global_m = 9, c.rms_heading_global_deg = 9, c.frames_without_reference = 7;
   c.latency_ms_median = 12.5, c.latency_ms_p99 = 40.25;
   r.traverses = {a, b, c};
   return r;
@@ -76,6 +84,8 @@ inline EvalReport full_report() {
   for (TraverseResult& t : r.traverses) {
     add_loop(t, 3000, {1000, 1200}, {2500, 2550});
     t.rms_lateral_m = 0.12, t.rms_longitudinal_m = 0.3, t.rms_heading_deg = 0.8;
+    t.rms_lateral_global_m = 0.17, t.rms_longitudinal_global_m = 0.41, t.rms_heading_global_deg = 0.93;
+    t.frames_without_reference = 12, t.reference_experience = 2;
   }
   r.nvsn.map_names = {"sunny", "overcast", "dusk"};
   r.nvsn.live_names = {"sunny", "overcast", "dusk"};

@@ -49,6 +49,13 @@ TEST(Pooling, DistanceWeightedAndFrameWeighted) {
   EXPECT_NEAR(h.rms_lateral_m, std::sqrt(0.13), 1e-12);
   EXPECT_NEAR(h.rms_longitudinal_m, std::sqrt((100 * 0.01 + 300 * 0.09) / 400), 1e-12);
   EXPECT_NEAR(h.rms_heading_deg, std::sqrt((100 * 1.0 + 300 * 4.0) / 400), 1e-12);
+  // Global RMS: weighted by the frames each traverse scored globally (80 and 300), not by its frames.
+  EXPECT_NEAR(h.rms_lateral_global_m, std::sqrt(47.0 / 380), 1e-12);
+  EXPECT_NEAR(h.rms_longitudinal_global_m, std::sqrt(40.8 / 380), 1e-12);
+  EXPECT_NEAR(h.rms_heading_global_deg, std::sqrt(2055.0 / 380), 1e-12);
+  EXPECT_GT(std::abs(h.rms_lateral_global_m - std::sqrt((100 * 0.25 + 300 * 0.09) / 400)), 1e-3);
+  EXPECT_EQ(h.frames_without_reference, 20);  // the other setting's 7 are not pooled
+  EXPECT_EQ(h.reference_experience, 1);
   // Not the mean of the per-traverse values (0.33 and 0.15): the longer run weighs more.
   EXPECT_GT(std::abs(h.p_fail_5m - (0.33 + 0.15) / 2), 0.01);
 }
@@ -58,6 +65,18 @@ TEST(Pooling, EmptyReportHasZeroHeadline) {
   EXPECT_EQ(h.traverses, 0);
   EXPECT_EQ(h.p_fail_5m, 0);
   EXPECT_EQ(h.rms_lateral_m, 0);
+}
+
+TEST(Pooling, GlobalRmsOnlyOverFramesScoredGlobally) {
+  TraverseResult none = traverse("none", "c", "path", 1, 1, 100, {});  // no frame reached the reference
+  none.frames = 50, none.frames_without_reference = 50, none.rms_lateral_global_m = NAN;
+  TraverseResult some = traverse("some", "c", "path", 1, 1, 100, {});
+  some.frames = 40, some.frames_without_reference = 10, some.rms_lateral_global_m = 0.2;
+  EXPECT_NEAR(pooled_global_rms({&none, &some}, &TraverseResult::rms_lateral_global_m), 0.2, 1e-12);
+  EXPECT_TRUE(std::isnan(pooled_global_rms({&none}, &TraverseResult::rms_lateral_global_m)));  // no figure, not 0
+  EvalReport r;
+  r.traverses = {none, some};
+  EXPECT_EQ(headline_of(r).frames_without_reference, 60);
 }
 
 TEST(Curve, ExactStepsMatchPFail) {

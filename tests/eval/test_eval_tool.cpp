@@ -50,6 +50,29 @@ TEST(EvalTool, PrintsTheHeadlineFiguresAndTheSameJsonTwice) {
   EXPECT_NE(html.find("<svg"), std::string::npos) << "the report has its plots";
 }
 
+// Under the virtual clock (the default: the pod's budget, modelled costs) the same input with the same
+// N_p and N_r gives the same output, for each N_p, including what the pod's journal learns and the merge
+// brings home: the runs grow copies of the same map and must grow them alike.
+TEST(EvalTool, TheSameJsonForEachNpUnderTheVirtualClock) {
+  const auto& w = dub4::test::PodWorld::get();
+  ASSERT_TRUE(w.ok);
+  for (int np : {1, 2, 4}) {
+    std::string out[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string db = w.dir + "/eval-np" + std::to_string(np) + "-" + std::to_string(k) + ".db";
+      std::filesystem::copy_file(w.db, db, std::filesystem::copy_options::overwrite_existing);
+      ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + " " + w.live_log +
+                        " --experiences --np " + std::to_string(np) + " --nr 2 --json",
+                    out[k]),
+                0)
+          << out[k];
+      std::filesystem::remove(db);
+    }
+    EXPECT_EQ(out[0], out[1]) << "N_p = " << np << ": the evaluation must not depend on thread timing";
+    EXPECT_NE(out[0].find("\"new_experiences\": "), std::string::npos) << out[0];
+  }
+}
+
 TEST(EvalTool, TheExperiencePolicyGrowsTheMapOnAnUnknownCondition) {
   const auto& w = dub4::test::PodWorld::get();
   ASSERT_TRUE(w.ok);

@@ -37,6 +37,14 @@ TEST(ReportHtml, FullReportHasEverySection) {
   EXPECT_EQ(count(html, "<svg"), 9);  // curves, sweep, N-vs-N, 5 trajectories, growth
   EXPECT_EQ(count(html, "</svg>"), 9);
   EXPECT_EQ(count(html, "<tr>"), 1 + 5);  // header and one row per traverse
+  // Global RMS beside each node-local one, in the table and the headline.
+  EXPECT_EQ(count(html, "<th>RMS lateral (m)</th><th>RMS lateral, global (m)</th>"), 1);
+  EXPECT_EQ(count(html, "<th>RMS heading (&deg;)</th><th>RMS heading, global (&deg;)</th>"), 1);
+  EXPECT_EQ(count(html, "<td>0.120</td><td>0.170</td><td>0.300</td><td>0.410</td><td>0.800</td><td>0.930</td>"), 5);
+  EXPECT_EQ(count(html, "<td>12</td></tr>"), 5);  // frames with no reference
+  EXPECT_NE(html.find("lateral 0.170 m, longitudinal 0.410 m, heading 0.930&deg; global, relative to experience 2"),
+            std::string::npos);
+  EXPECT_NE(html.find("(24 frame(s) with no reference reachable)"), std::string::npos);  // the headline's 2 traverses
   EXPECT_EQ(count(html, "class=\"curve\""), 4);  // 4 settings: one pooled curve each
   EXPECT_EQ(count(html, "class=\"sweep\""), 2);  // path and distance
   EXPECT_EQ(count(html, "class=\"sweep-marker\""), 4);

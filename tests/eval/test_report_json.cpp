@@ -44,6 +44,15 @@ TEST(ReportJson, HeadlinePoolsTheFirstSetting) {
   EXPECT_NEAR(first_number(json, "rms_lateral_m"), std::sqrt(0.13), 1e-5);
   EXPECT_NEAR(first_number(json, "rms_longitudinal_m"), std::sqrt(0.07), 1e-5);
   EXPECT_NEAR(first_number(json, "rms_heading_deg"), std::sqrt(3.25), 1e-5);
+  EXPECT_NEAR(first_number(json, "rms_lateral_global_m"), std::sqrt(47.0 / 380), 1e-5);
+  EXPECT_NEAR(first_number(json, "rms_longitudinal_global_m"), std::sqrt(40.8 / 380), 1e-5);
+  EXPECT_NEAR(first_number(json, "rms_heading_global_deg"), std::sqrt(2055.0 / 380), 1e-5);
+  EXPECT_EQ(first_number(json, "frames_without_reference"), 20);
+  // Per traverse too, beside the node-local ones.
+  EXPECT_NE(json.find("\"rms_heading_deg\": 1, \"rms_lateral_global_m\": 0.5, \"rms_longitudinal_global_m\": 0.6, "
+                      "\"rms_heading_global_deg\": 1.5, \"frames_without_reference\": 20, \"reference_experience\": 1"),
+            std::string::npos)
+      << json;
   EXPECT_NE(json.find("\"headline_setting\": {\"policy\": \"path\", \"np\": 2, \"nr\": 1, \"traverses\": 2}"),
             std::string::npos);
   EXPECT_EQ(count(json, "\"name\": "), 3);  // every traverse, including the other setting
@@ -65,7 +74,10 @@ TEST(ReportJson, EscapesAndNonFinite) {
   EvalReport r = test::two_setting_report();
   r.title = "quote \" backslash \\ newline \n tab \t";
   r.traverses[0].rms_heading_deg = NAN;
+  r.traverses[0].rms_lateral_global_m = NAN;  // no frame reached the reference
   const std::string json = report_json(r, false);
+  EXPECT_NE(json.find("\"rms_lateral_global_m\": null"), std::string::npos);
+  EXPECT_NEAR(first_number(json, "rms_lateral_global_m"), 0.3, 1e-5);
   EXPECT_NE(json.find(R"("quote \" backslash \\ newline \u000a tab \u0009")"), std::string::npos);
   EXPECT_EQ(json.find("nan"), std::string::npos);
   EXPECT_NE(json.find("\"rms_heading_deg\": null"), std::string::npos);
@@ -90,7 +102,8 @@ TEST(ReportJson, ParsesAsJson) {
     const std::string out = test::run(
         std::string(kPython) +
             " -c 'import json,sys; d=json.load(sys.stdin); print(\" \".join(d.keys())); "
-            "print(d[\"p_fail_5m\"], d[\"p_fail_20m\"], d[\"rms_lateral_m\"], len(d[\"traverses\"]))' < " +
+            "print(d[\"p_fail_5m\"], d[\"p_fail_20m\"], d[\"rms_lateral_m\"], d[\"rms_lateral_global_m\"], "
+            "len(d[\"traverses\"]))' < " +
             path.string() + " 2>&1",
         rc);
     ASSERT_EQ(rc, 0) << out;
@@ -98,15 +111,17 @@ TEST(ReportJson, ParsesAsJson) {
     std::string keys;
     std::getline(lines, keys);
     const std::string head = "title map headline_setting p_fail_20m p_fail_5m rms_lateral_m rms_longitudinal_m "
-                             "rms_heading_deg traverses";
+                             "rms_heading_deg rms_lateral_global_m rms_longitudinal_global_m rms_heading_global_deg "
+                             "frames_without_reference traverses";
     EXPECT_EQ(keys.substr(0, head.size()), head);
-    double p5 = 0, p20 = 0, rms = 0;
+    double p5 = 0, p20 = 0, rms = 0, rms_global = 0;
     std::size_t n = 0;
-    lines >> p5 >> p20 >> rms >> n;
+    lines >> p5 >> p20 >> rms >> rms_global >> n;
     const Headline h = headline_of(r);
     EXPECT_NEAR(p5, h.p_fail_5m, 1e-5);
     EXPECT_NEAR(p20, h.p_fail_20m, 1e-5);
     EXPECT_NEAR(rms, h.rms_lateral_m, 1e-5);
+    EXPECT_NEAR(rms_global, h.rms_lateral_global_m, 1e-5);
     EXPECT_EQ(n, r.traverses.size());
   }
   std::filesystem::remove(path);

@@ -16,9 +16,9 @@ struct Recorder final : ExperienceSink {
   std::vector<std::string> events;
   Eigen::Isometry3d last_resume = Eigen::Isometry3d::Identity();
   double length = 0;
-  void begin(std::uint32_t anchor, const Eigen::Isometry3d&, double) override { events.push_back("begin " + std::to_string(anchor)); }
+  void begin(std::uint32_t anchor, const Eigen::Isometry3d&, const Eigen::Matrix<double, 6, 6>&, double) override { events.push_back("begin " + std::to_string(anchor)); }
   void add_node(double, const Eigen::Isometry3d&, const Eigen::Matrix<double, 6, 6>&) override { events.push_back("node"); }
-  void end(bool resumed, std::uint32_t node, const Eigen::Isometry3d& T, double len) override {
+  void end(bool resumed, std::uint32_t node, const Eigen::Isometry3d& T, const Eigen::Matrix<double, 6, 6>&, double len) override {
     events.push_back(resumed ? "end " + std::to_string(node) : "end");
     last_resume = T;
     length = len;
@@ -43,11 +43,11 @@ Eigen::Isometry3d forward(double m) {
 // Drives `fail` metres without localising between fixes at nodes 3 and 9; a VO node every 2 m.
 void drive(ExperiencePolicy& p, int fail) {
   const Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 1e-6;
-  p.frame(0, forward(1), cov, false, output(true, 3), 3, Eigen::Isometry3d::Identity(), 1);
-  for (int k = 1; k <= fail; ++k) p.frame(k, forward(1), cov, k % 2 == 0, output(false, 3), 3, Eigen::Isometry3d::Identity(), 1);
+  p.frame(0, forward(1), cov, false, output(true, 3), 3, Eigen::Isometry3d::Identity(), cov);
+  for (int k = 1; k <= fail; ++k) p.frame(k, forward(1), cov, k % 2 == 0, output(false, 3), 3, Eigen::Isometry3d::Identity(), cov);
   LocaliserOutput back = output(true, 9);
   back.T_node_robot.translation().x() = -0.5;  // the robot half a metre behind node 9
-  p.frame(fail + 1, forward(1), cov, false, back, 3, Eigen::Isometry3d::Identity(), 1);
+  p.frame(fail + 1, forward(1), cov, false, back, 3, Eigen::Isometry3d::Identity(), cov);
 }
 
 }  // namespace
@@ -73,7 +73,7 @@ TEST(ExperiencePolicy, AShortStretchIsAbandonedAndARunEndingOffTheMapKeepsItsStr
   Recorder open_end;
   ExperiencePolicy q(open_end, 5.0);
   const Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
-  for (int k = 0; k < 12; ++k) q.frame(k, forward(1), cov, false, output(false, 0), 0, Eigen::Isometry3d::Identity(), 1);
+  for (int k = 0; k < 12; ++k) q.frame(k, forward(1), cov, false, output(false, 0), 0, Eigen::Isometry3d::Identity(), cov);
   EXPECT_TRUE(q.recording());
   q.finish();
   EXPECT_EQ(open_end.events.back(), "end");

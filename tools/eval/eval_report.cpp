@@ -52,7 +52,7 @@ class ObjectWriter {
     out_ += json_string(key) + ": " + value;
   }
   void num(const char* key, double v) { raw(key, json_number(v)); }
-  void integer(const char* key, int v) { raw(key, std::to_string(v)); }
+  void integer(const char* key, long long v) { raw(key, std::to_string(v)); }
   void str(const char* key, const std::string& v) { raw(key, json_string(v)); }
 
  private:
@@ -87,6 +87,11 @@ std::string traverse_json(const TraverseResult& t, bool include_timing) {
   w.num("rms_lateral_m", t.rms_lateral_m);
   w.num("rms_longitudinal_m", t.rms_longitudinal_m);
   w.num("rms_heading_deg", t.rms_heading_deg);
+  w.num("rms_lateral_global_m", t.rms_lateral_global_m);
+  w.num("rms_longitudinal_global_m", t.rms_longitudinal_global_m);
+  w.num("rms_heading_global_deg", t.rms_heading_global_deg);
+  w.integer("frames_without_reference", t.frames_without_reference);
+  w.integer("reference_experience", t.reference_experience);
   w.integer("frames", t.frames);
   w.integer("localised_frames", t.localised_frames);
   w.integer("attempts", t.attempts);
@@ -154,6 +159,10 @@ std::string report_json(const EvalReport& r, bool include_timing) {
   w.num("rms_lateral_m", h.rms_lateral_m);
   w.num("rms_longitudinal_m", h.rms_longitudinal_m);
   w.num("rms_heading_deg", h.rms_heading_deg);
+  w.num("rms_lateral_global_m", h.rms_lateral_global_m);
+  w.num("rms_longitudinal_global_m", h.rms_longitudinal_global_m);
+  w.num("rms_heading_global_deg", h.rms_heading_global_deg);
+  w.integer("frames_without_reference", h.frames_without_reference);
   std::string traverses = "[";
   for (std::size_t i = 0; i < r.traverses.size(); ++i) {
     traverses += (i ? ",\n    " : "\n    ") + traverse_json(r.traverses[i], include_timing);

@@ -20,7 +20,14 @@ struct TraverseResult {
   std::vector<double> x, y;
   std::vector<std::uint8_t> localised;
   double p_fail_5m = 0, p_fail_20m = 0;  // P(x > X) = sum_{d_i > X} d_i / y
+  // RMS pose errors in the true vehicle frame, node-local: through the reported node's own ground truth.
   double rms_lateral_m = 0, rms_longitudinal_m = 0, rms_heading_deg = 0;
+  // The same, global (§7.4.3): through the experience graph to the reference experience, whose log's
+  // ground truth is the world frame, so graph drift counts (tools/eval/global_accuracy.h). Over the
+  // frames whose node reaches a reference node; NaN (JSON null) when none did.
+  double rms_lateral_global_m = 0, rms_longitudinal_global_m = 0, rms_heading_global_deg = 0;
+  int frames_without_reference = 0;     // frames left out of the global RMS: no reference node reachable
+  std::int64_t reference_experience = 0;  // host id of the reference experience
   int frames = 0, localised_frames = 0, attempts = 0, new_experiences = 0;
   double latency_ms_median = 0, latency_ms_p99 = 0;  // per-frame localisation time on this machine
 };
@@ -57,7 +64,8 @@ struct EvalReport {
 std::string report_html(const EvalReport& r);
 // The same numbers as one JSON object: {"title", "map", "traverses": [...], "nvsn": {...},
 // "growth": [...], and the headline "p_fail_20m", "p_fail_5m", "rms_lateral_m",
-// "rms_longitudinal_m", "rms_heading_deg" over all traverses of the first setting}. Deterministic:
+// "rms_longitudinal_m", "rms_heading_deg", "rms_lateral_global_m", "rms_longitudinal_global_m",
+// "rms_heading_global_deg", "frames_without_reference" over all traverses of the first setting}. Deterministic:
 // fixed number formatting, no timestamps; per-frame arrays (x, y, localised) are left out and so is
 // latency (it depends on the machine) unless include_timing is set.
 std::string report_json(const EvalReport& r, bool include_timing);

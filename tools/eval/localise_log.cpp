@@ -1,17 +1,23 @@
 #include "tools/eval/localise_log.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 
+#include "core/localise/open_loop.h"
+#include "firmware/journal/pod_journal.h"
 #include "firmware/pipeline/frame_pipeline.h"
+#include "firmware/pod/journal_recorder.h"
 #include "hal/camera/rectifying_source.h"
-#include "tools/common/map_builder.h"
+#include "mapstore/journal_merge.h"
 #include "tools/common/png_io.h"
-#include "tools/eval/experience_recorder.h"
+#include "tools/eval/global_accuracy.h"
 
 namespace dub4::eval {
 namespace {
@@ -19,14 +25,15 @@ namespace {
 using mapstore::Result;
 
 // Ground truth of every map node: T_world_node from its own experience's log at the node's time.
-Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3d>& out) {
+Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3d>& out,
+                         std::vector<std::int64_t>& node_experience) {
   std::vector<mapstore::ExperienceInfo> exps;
   std::vector<mapstore::NodeInfo> nodes;
   if (auto r = db.experiences(exps); !r) return r;
   if (auto r = db.nodes(nodes); !r) return r;
   std::map<std::int64_t, std::unique_ptr<hal::StereoLogReader>> logs;
   for (const auto& e : exps) {
-    // Experiences recorded by the experience policy name their log as "DIR#stretch N".
+    // Experiences recorded by the experience policy name their log as "DIR#...".
     const std::string dir = e.source.substr(0, e.source.find('#'));
     auto log = std::make_unique<hal::StereoLogReader>();
     if (auto st = hal::StereoLogReader::open(dir, *log); !st || !log->has_ground_truth())
@@ -35,6 +42,7 @@ Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3
     logs[e.id] = std::move(log);
   }
   out.clear();
+  node_experience.clear();
   for (const auto& n : nodes) {
     const hal::StereoLogReader& log = *logs.at(n.experience);
     int lo = 0, hi = log.frame_count() - 1;
@@ -45,6 +53,7 @@ Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3
     }
     if (std::fabs(log.time(lo) - n.timestamp) > 1e-6) return Result::error("node " + std::to_string(n.id) + ": no frame at its time");
     out.push_back(log.ground_truth(lo));
+    node_experience.push_back(n.experience);
   }
   return {};
 }
@@ -53,6 +62,17 @@ double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
+}
+
+std::string journal_scratch_path() {
+  static int serial = 0;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  return (dir / ("dub4-eval-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".journal")).string();
+}
+
+void remove_journal(const std::string& p) {
+  std::error_code ec;
+  for (const char* s : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(p + s, ec);
 }
 
 }  // namespace
@@ -64,22 +84,43 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   if (auto st = hal::RectifyingSource::open(log_dir, src, &png); !st) return Result::error(st.message);
   if (!src.log().has_ground_truth()) return Result::error(log_dir + ": no ground truth to evaluate against");
   const StereoCalib& c = src.calib();
-  pipeline::PipelineConfig pc;
-  pc.localiser = set.localiser;
+  pipeline::PipelineConfig pc = set.pod.pipeline;
   pc.localiser.policy = set.policy;
   pc.pool.threads = set.np;
   pc.pool.max_rounds = set.nr;
   pipeline::FramePipeline pipe(c, pc);
   if (auto st = pipe.open_map(bundle_path.c_str()); !st) return Result::error(st.message);
   const mapstore::MapBundle& bundle = pipe.bundle();
-  Localiser& loc = pipe.localiser();
   std::vector<Eigen::Isometry3d> T_world_node;
-  if (auto r = node_ground_truth(db, T_world_node); !r) return r;
+  std::vector<std::int64_t> node_experience;
+  if (auto r = node_ground_truth(db, T_world_node, node_experience); !r) return r;
   if (T_world_node.size() != bundle.header().node_count) return Result::error("the bundle is not an export of this map");
-  if (set.record_paths) loc.path_memory().begin_path();  // live path memory, used within this outing
+  GlobalReference reference;
+  if (auto r = GlobalReference::build(node_experience, bundle.graph(), T_world_node, set.reference_experience, reference); !r)
+    return r;
   if (set.start_node >= bundle.header().node_count) return Result::error("start node outside the map");
   pipe.seed(set.start_node, Eigen::Isometry3d::Identity());
-  ExperienceRecorder recorder(set.min_experience_m);
+
+  // The pod's journal: what it learns on this drive, merged into the host map afterwards.
+  const bool learn = set.experiences || set.record_paths;
+  std::unique_ptr<journal::PodJournal> journal;
+  std::unique_ptr<pod::JournalRecorder> recorder;
+  std::string journal_path;
+  if (learn) {
+    journal::JournalCapacity jc = set.pod.journal_capacity;
+    jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, pc.vo.max_features);
+    journal = std::make_unique<journal::PodJournal>(jc);
+    journal_path = journal_scratch_path();
+    remove_journal(journal_path);
+    if (auto st = journal->open(journal_path, bundle.header().map_revision, calib_hash(c), "dub4-eval"); !st)
+      return Result::error("journal " + journal_path + ": " + st.message);
+    // Paths only: every failed stretch is bridged, none becomes an experience.
+    const double min_m = set.experiences ? set.pod.min_experience_m : std::numeric_limits<double>::infinity();
+    recorder = std::make_unique<pod::JournalRecorder>(*journal, bundle, min_m, pc.vo.max_features);
+  }
+  const runtime::FrameClock clock =
+      set.unbounded ? runtime::FrameClock::virtual_clock(1e-3, 0)  // a 1000 s frame: every round runs
+                    : runtime::FrameClock::virtual_clock(set.pod.rate_hz > 0 ? set.pod.rate_hz : 16.0, set.pod.publish_margin_ms);
 
   const int ch = src.channels();
   std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * ch), r(l.size());
@@ -89,76 +130,67 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   res.policy = ranking_policy_name(set.policy);
   res.np = set.np;
   res.nr = set.nr;
-  double stretch = 0, sum_lat2 = 0, sum_lon2 = 0, sum_head2 = 0;
+  AccuracyScorer scorer(reference);
+  OpenLoopStretches open_loop;
   std::vector<double> latency;
-  std::vector<std::pair<double, std::uint32_t>> visits;  // (time, bundle node) of each new localised node
-  double res_new_metres = 0;
+  int handed_over = 0;
   for (int i = 0; i < src.frame_count(); ++i) {
     const ImageU8 lv = make_view(l.data(), c.width, c.height, ch), rv = make_view(r.data(), c.width, c.height, ch);
     if (auto st = src.read_frame(i, lv, rv); !st) return Result::error(st.message);
-    const auto t0 = std::chrono::steady_clock::now();
-    const pipeline::FrameOutput& fo = pipe.process(as_const(lv), as_const(rv), std::uint64_t(i), runtime::Deadline::none());
-    latency.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    const runtime::FrameLocalisation& fl = fo.loc;
-    // Score against ground truth: error of the reported pose in the true vehicle frame.
-    const Eigen::Isometry3d& gt = src.log().ground_truth(i);
-    const Eigen::Isometry3d e = gt.inverse() * (T_world_node[fl.out.node] * fl.out.T_node_robot);
-    const double head = std::atan2(e.linear()(1, 0), e.linear()(0, 0)) * 180 / M_PI;
-    sum_lon2 += e.translation().x() * e.translation().x();
-    sum_lat2 += e.translation().y() * e.translation().y();
-    sum_head2 += head * head;
-    const double step = i > 0 ? (gt.translation() - src.log().ground_truth(i - 1).translation()).norm() : 0;
-    res.length_m += step;
-    if (fl.out.localised) {
-      if (stretch > 0) res.open_loop_m.push_back(stretch);
-      stretch = 0;
-      ++res.localised_frames;
-    } else {
-      stretch += step;
+    const auto t0 = runtime::Clock::now();
+    const pipeline::FrameOutput& fo = pipe.process(as_const(lv), as_const(rv), std::uint64_t(i), clock, t0);
+    if (recorder) {
+      recorder->frame(src.log().time(i), fo, pipe.features());
+      // The pod's writer keeps up at 16 Hz; replayed faster, wait for it whenever an experience was
+      // handed over (and now and then for path edges), so its capacity limits act as on the pod and
+      // the journal's content does not depend on thread timing.
+      if (recorder->experiences_handed_over() != handed_over || i % 256 == 255) {
+        handed_over = recorder->experiences_handed_over();
+        journal->flush();
+      }
     }
-    res.attempts += fl.out.attempts;
-    if (fl.out.localised && (visits.empty() || visits.back().second != fl.out.node))
-      visits.push_back({src.log().time(i), fl.out.node});
+    latency.push_back(std::chrono::duration<double, std::milli>(runtime::Clock::now() - t0).count());
+    const LocaliserOutput& out = fo.loc.out;
+    // Scoring only, after the frame was decided: ground truth never reaches the pipeline.
+    const Eigen::Isometry3d& gt = src.log().ground_truth(i);
+    scorer.frame(gt, T_world_node[out.node], out.node, out.T_node_robot);
+    const double step = i > 0 ? (gt.translation() - src.log().ground_truth(i - 1).translation()).norm() : 0;
+    open_loop.frame(step, out.localised);
+    res.localised_frames += out.localised;
+    res.attempts += out.attempts;
+    res.deadline_frames += fo.loc.rounds.deadline_missed();
     res.x.push_back(gt.translation().x());
     res.y.push_back(gt.translation().y());
-    res.localised.push_back(fl.out.localised ? 1 : 0);
-    if (set.experiences)
-      recorder.frame(i, src.log().time(i), fo.motion, fo.vo.covariance, fo.vo.new_node, pipe.features(), fl.out,
-                     fo.node_before, fo.T_before, step);
+    res.localised.push_back(out.localised ? 1 : 0);
+    if (set.progress) set.progress(i + 1, src.frame_count());
   }
-  if (stretch > 0) res.open_loop_m.push_back(stretch);
+  open_loop.finish();
   res.frames = src.frame_count();
-  res.rms_longitudinal_m = std::sqrt(sum_lon2 / std::max(1, res.frames));
-  res.rms_lateral_m = std::sqrt(sum_lat2 / std::max(1, res.frames));
-  res.rms_heading_deg = std::sqrt(sum_head2 / std::max(1, res.frames));
+  res.length_m = open_loop.driven_m();
+  res.open_loop_m = open_loop.stretches();
+  scorer.finish(res);
   res.p_fail_5m = p_fail(res, 5);
   res.p_fail_20m = p_fail(res, 20);
   res.latency_ms_median = percentile(latency, 0.5);
   res.latency_ms_p99 = percentile(latency, 0.99);
+  if (new_metres) *new_metres = 0;
+  if (!learn) return {};
 
-  std::vector<mapstore::NodeInfo> nodes;
-  if (auto r2 = db.nodes(nodes); !r2) return r2;
-  // The outing's path through the graph (§5.3): the nodes it localised against and, where it made
-  // new experience, the nodes it laid down, in time order.
-  std::vector<std::pair<double, std::int64_t>> visited;
-  for (const auto& [t, node] : visits) visited.push_back({t, nodes[node].id});
-  if (set.experiences) {
-    std::vector<std::int64_t> ids;
-    for (const auto& n : nodes) ids.push_back(n.id);
-    if (auto r2 = recorder.write(db, log_dir, res.condition, ids, res.new_experiences, res_new_metres, &visited); !r2)
-      return r2;
+  recorder->finish();  // a traverse that ends off the map still keeps its stretch
+  journal->close();
+  const auto jc = journal->counters();
+  if (jc.write_errors > 0) {
+    char why[256];
+    journal->last_error(why, sizeof why);
+    remove_journal(journal_path);
+    return Result::error("journal " + journal_path + ": " + why);
   }
-  if (new_metres) *new_metres = res_new_metres;
-  if (set.record_paths) {
-    std::stable_sort(visited.begin(), visited.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    std::vector<mapstore::PathEdgeInfo> edges;
-    for (std::size_t k = 1; k < visited.size(); ++k)
-      if (visited[k].second != visited[k - 1].second)
-        edges.push_back({0, visited[k - 1].second, visited[k].second, visited[k].first});
-    std::int64_t id = 0;
-    if (!edges.empty())
-      if (auto r2 = db.add_path(res.name, edges, id); !r2) return r2;
-  }
+  res.experiences_dropped = int(jc.experiences_dropped);
+  const mapstore::MergeReport m = mapstore::merge_journal(db, journal_path);
+  remove_journal(journal_path);
+  if (!m.ok()) return Result::error("merge of the eval's journal: " + m.message);
+  res.new_experiences = m.experiences;
+  if (new_metres) *new_metres = recorder->metres_handed_over();
   return {};
 }
 

@@ -1,13 +1,17 @@
 #pragma once
-// Localising one log against the map, as the pod would (same VO, Localiser, worker pool and map
-// bundle), scored against ground truth (thesis §3.2.1, §7.4.3): the pose the localiser reports
-// relative to node n_j becomes a world pose through n_j's own ground truth (the renderer's or
-// KITTI's), never through anything the localiser saw. Optionally the experience policy (§4.3.3):
-// stretches that failed become new experiences, joined to the map where they left and re-entered it;
-// and path memory (§5.3) is recorded into the host map.
+// Localising one log against the map exactly as the pod does, then scoring it against ground truth.
+// What runs is the pod's: its configuration (firmware/config defaults, or the caller's), the frame
+// pipeline (VO, prefetch from the exported bundle, ranked attempts on N_p workers for N_r rounds), its
+// frame budget on the virtual clock (firmware/runtime/frame_clock.h: modelled costs against 1/16 s,
+// so the same input and the same N_p, N_r give the same output on every run), and, with
+// experiences or record_paths, its journal recorder (firmware/pod/journal_recorder) writing a pod
+// journal that `dub4-map merge`'s merge_journal then brings into the host map. Ground truth is read
+// after each frame is decided, only to score it (thesis §3.2.1, §7.4.3): node-local, through the
+// reported node's own ground truth, and global, through the graph to one reference experience.
+#include <functional>
 #include <string>
 
-#include "core/localise/localiser.h"
+#include "firmware/pod/run_pod.h"
 #include "mapstore/map_db.h"
 #include "tools/eval/eval_report.h"
 
@@ -16,15 +20,20 @@ namespace dub4::eval {
 struct EvalSettings {
   int np = 2, nr = 2;  // worker threads, rounds
   RankingPolicy policy = RankingPolicy::Path;
-  bool experiences = false;      // record failed stretches as new experiences
-  bool record_paths = false;     // record path memory into the host map
+  bool experiences = false;      // the experience policy: failed stretches become experiences (journal, merge)
+  bool record_paths = false;     // path memory of the outing (journal, merge)
   std::uint32_t start_node = 0;  // bundle node index where every traverse starts (no place recognition yet)
-  double min_experience_m = 5;   // shorter failed stretches are bridged by VO (cf. P(x > 5 m)): no experience
-  LocaliserConfig localiser;
+  bool unbounded = false;        // no frame budget at all (comparison only; default: the pod's, virtual clock)
+  std::int64_t reference_experience = 0;  // global accuracy's reference; 0: the map's first experience
+  // The pod's configuration: pipeline (VO, localiser, cache, pool; np/nr/policy above override it),
+  // frame rate and publish margin (the budget), journal capacity and min_experience_m.
+  pod::PodOptions pod = pod::default_options();
+  std::function<void(int done, int total)> progress;  // after each frame (nullable): the tool's progress line
 };
 
-// db: the host map the bundle was exported from (for node ground truth, and written to when
-// experiences or record_paths is set). `bundle_path`: that map exported.
+// db: the host map the bundle was exported from (for node ground truth; written to by the merge when
+// experiences or record_paths is set). `bundle_path`: that map exported. new_metres: length of the
+// experiences the merge added (their VO length).
 mapstore::Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const std::string& log,
                               const EvalSettings& settings, TraverseResult& out, double* new_metres = nullptr);
 

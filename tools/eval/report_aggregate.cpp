@@ -45,15 +45,32 @@ double pooled_p_fail(const TraverseSet& ts, double X) {
   return sum / y;
 }
 
-double pooled_rms(const TraverseSet& ts, double TraverseResult::*field) {
+namespace {
+
+// sqrt(sum frames * rms^2 / sum frames), skipping traverses with no frames or a non-finite RMS;
+// `empty` when nothing was pooled.
+template <class Frames>
+double pool_rms(const TraverseSet& ts, double TraverseResult::*field, Frames frames_of, double empty) {
   double weighted = 0, frames = 0;
   for (const TraverseResult* t : ts) {
     const double rms = t->*field;
-    if (t->frames <= 0 || !std::isfinite(rms)) continue;
-    weighted += t->frames * rms * rms;
-    frames += t->frames;
+    const int n = frames_of(*t);
+    if (n <= 0 || !std::isfinite(rms)) continue;
+    weighted += n * rms * rms;
+    frames += n;
   }
-  return frames > 0 ? std::sqrt(weighted / frames) : 0;
+  return frames > 0 ? std::sqrt(weighted / frames) : empty;
+}
+
+}  // namespace
+
+double pooled_rms(const TraverseSet& ts, double TraverseResult::*field) {
+  return pool_rms(ts, field, [](const TraverseResult& t) { return t.frames; }, 0.0);
+}
+
+double pooled_global_rms(const TraverseSet& ts, double TraverseResult::*field) {
+  return pool_rms(ts, field, [](const TraverseResult& t) { return t.frames - t.frames_without_reference; },
+                  std::nan(""));
 }
 
 std::vector<svg::Point> p_fail_curve(const TraverseSet& ts, double x_max) {
@@ -95,6 +112,11 @@ Headline headline_of(const EvalReport& r) {
   h.rms_lateral_m = pooled_rms(ts, &TraverseResult::rms_lateral_m);
   h.rms_longitudinal_m = pooled_rms(ts, &TraverseResult::rms_longitudinal_m);
   h.rms_heading_deg = pooled_rms(ts, &TraverseResult::rms_heading_deg);
+  h.rms_lateral_global_m = pooled_global_rms(ts, &TraverseResult::rms_lateral_global_m);
+  h.rms_longitudinal_global_m = pooled_global_rms(ts, &TraverseResult::rms_longitudinal_global_m);
+  h.rms_heading_global_deg = pooled_global_rms(ts, &TraverseResult::rms_heading_global_deg);
+  for (const TraverseResult* t : ts) h.frames_without_reference += t->frames_without_reference;
+  h.reference_experience = ts.front()->reference_experience;
   return h;
 }
 

@@ -25,8 +25,11 @@ std::vector<const TraverseResult*> traverses_with(const EvalReport& r, const Set
 using TraverseSet = std::vector<const TraverseResult*>;
 
 double pooled_p_fail(const TraverseSet& ts, double X);
-// Pooled RMS of one error field, e.g. &TraverseResult::rms_lateral_m.
+// Pooled RMS of one node-local error field, e.g. &TraverseResult::rms_lateral_m, over all frames.
 double pooled_rms(const TraverseSet& ts, double TraverseResult::*field);
+// Pooled RMS of one global error field, e.g. &TraverseResult::rms_lateral_global_m, over the frames
+// each traverse scored globally (frames - frames_without_reference).
+double pooled_global_rms(const TraverseSet& ts, double TraverseResult::*field);
 
 // The pooled P(x > X) for X in [0, x_max] as the corners of its exact step function: it is constant
 // between the distinct d_i and drops at each (strictly greater, so the drop happens at X = d_i).
@@ -38,6 +41,10 @@ struct Headline {
   int traverses = 0;
   double p_fail_5m = 0, p_fail_20m = 0;
   double rms_lateral_m = 0, rms_longitudinal_m = 0, rms_heading_deg = 0;
+  // NaN when no frame of the setting was scored globally.
+  double rms_lateral_global_m = 0, rms_longitudinal_global_m = 0, rms_heading_global_deg = 0;
+  int frames_without_reference = 0;  // summed over the setting's traverses
+  std::int64_t reference_experience = 0;  // the first traverse's
 };
 Headline headline_of(const EvalReport& r);
 

@@ -38,16 +38,18 @@ std::string cell(const std::string& s, bool text = false) {
 std::string summary_table(const EvalReport& r) {
   std::string out =
       "<table>\n<tr><th>Traverse</th><th>Condition</th><th>Policy</th><th>N_p</th><th>N_r</th><th>Length (m)</th>"
-      "<th>P(x&gt;5 m)</th><th>P(x&gt;20 m)</th><th>RMS lateral (m)</th><th>RMS longitudinal (m)</th>"
-      "<th>RMS heading (&deg;)</th><th>Frames localised</th></tr>\n";
+      "<th>P(x&gt;5 m)</th><th>P(x&gt;20 m)</th><th>RMS lateral (m)</th><th>RMS lateral, global (m)</th>"
+      "<th>RMS longitudinal (m)</th><th>RMS longitudinal, global (m)</th><th>RMS heading (&deg;)</th>"
+      "<th>RMS heading, global (&deg;)</th><th>Frames localised</th><th>Frames with no reference</th></tr>\n";
   for (const TraverseResult& t : r.traverses) {
     const double pct = t.frames > 0 ? 100.0 * t.localised_frames / t.frames : 0;
     out += "<tr>" + cell(t.name, true) + cell(t.condition, true) + cell(t.policy, true) + cell(std::to_string(t.np)) +
            cell(std::to_string(t.nr)) + cell(fmt("%.1f", t.length_m)) + cell(fmt("%.4f", t.p_fail_5m)) +
-           cell(fmt("%.4f", t.p_fail_20m)) + cell(fmt("%.3f", t.rms_lateral_m)) + cell(fmt("%.3f", t.rms_longitudinal_m)) +
-           cell(fmt("%.3f", t.rms_heading_deg)) +
+           cell(fmt("%.4f", t.p_fail_20m)) + cell(fmt("%.3f", t.rms_lateral_m)) + cell(fmt("%.3f", t.rms_lateral_global_m)) +
+           cell(fmt("%.3f", t.rms_longitudinal_m)) + cell(fmt("%.3f", t.rms_longitudinal_global_m)) +
+           cell(fmt("%.3f", t.rms_heading_deg)) + cell(fmt("%.3f", t.rms_heading_global_deg)) +
            cell(std::to_string(t.localised_frames) + " / " + std::to_string(t.frames) + " (" + fmt("%.1f", pct) + " %)") +
-           "</tr>\n";
+           cell(std::to_string(t.frames_without_reference)) + "</tr>\n";
   }
   return out + "</table>\n";
 }
@@ -58,7 +60,11 @@ std::string headline_paragraph(const EvalReport& r) {
          " traverse(s), pooled by distance: P(x&gt;5 m) = " + fmt("%.4f", h.p_fail_5m) +
          ", P(x&gt;20 m) = " + fmt("%.4f", h.p_fail_20m) + "; RMS (pooled over frames) lateral " +
          fmt("%.3f", h.rms_lateral_m) + " m, longitudinal " + fmt("%.3f", h.rms_longitudinal_m) + " m, heading " +
-         fmt("%.3f", h.rms_heading_deg) + "&deg;.</p>\n";
+         fmt("%.3f", h.rms_heading_deg) + "&deg; node-local; lateral " + fmt("%.3f", h.rms_lateral_global_m) +
+         " m, longitudinal " + fmt("%.3f", h.rms_longitudinal_global_m) + " m, heading " +
+         fmt("%.3f", h.rms_heading_global_deg) + "&deg; global, relative to experience " +
+         std::to_string(h.reference_experience) + " through the graph (" + std::to_string(h.frames_without_reference) +
+         " frame(s) with no reference reachable).</p>\n";
 }
 
 std::string section(const char* heading, const std::string& caption, const std::string& body) {
@@ -93,7 +99,12 @@ std::string report_html(const EvalReport& r) {
   } else {
     out += headline_paragraph(r);
     out += section("Summary", "One row per localisation run. P(x&gt;X) is the distance driven in open-loop stretches "
-                              "longer than X, over the distance driven (thesis &sect;3.2.1).",
+                              "longer than X, over the distance driven (thesis &sect;3.2.1). RMS errors are in the "
+                              "true vehicle frame. Node-local: the reported pose composed with its node's own ground "
+                              "truth. Global (&sect;7.4.3): carried through the experience graph (odometry and loop "
+                              "closures, errors included) to the nearest node of the reference experience, whose log's "
+                              "ground truth is the world frame, so graph drift counts; frames whose node reaches no "
+                              "reference node are counted, not scored.",
                    summary_table(r));
     out += section("Probability of travelling further than X without localising (fig. 5.11)",
                    "One curve per traverse, or per setting (traverses pooled by distance) when the report holds "

@@ -1,0 +1,110 @@
+// The virtual clock's cost model (firmware/runtime/frame_clock.h), measured: a log is localised through
+// the pod's pipeline against an exported map, and on the side every frame's VO and every attempt the
+// localiser ran are timed again, alone, on this core. Prints the per-frame VO time, the attempt times,
+// a least-squares fit attempt_us = a + b * n_live + c * n_landmarks, and how the model compares.
+//   bench_frame_costs MAP.dub4map LOG [max_frames]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "core/localise/node_matcher.h"
+#include "core/vo/visual_odometry.h"
+#include "firmware/pipeline/frame_pipeline.h"
+#include "firmware/pod/run_pod.h"
+#include "hal/camera/rectifying_source.h"
+
+using namespace dub4;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double us_since(Clock::time_point t0) { return std::chrono::duration<double, std::micro>(Clock::now() - t0).count(); }
+
+double pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: bench_frame_costs MAP.dub4map LOG [max_frames]\n");
+    return 2;
+  }
+  const int max_frames = argc > 3 ? std::atoi(argv[3]) : 1 << 30;
+  hal::RectifyingSource src;
+  if (auto st = hal::RectifyingSource::open(argv[2], src); !st) {
+    std::fprintf(stderr, "bench_frame_costs: %s\n", st.message);
+    return 1;
+  }
+  const StereoCalib& c = src.calib();
+  const pod::PodOptions po = pod::default_options();
+  pipeline::PipelineConfig pc = po.pipeline;
+  pc.pool.threads = 1;  // attempts inline: nothing else runs while they are timed
+  pipeline::FramePipeline pipe(c, pc);
+  if (auto st = pipe.open_map(argv[1]); !st) {
+    std::fprintf(stderr, "bench_frame_costs: %s\n", st.message);
+    return 1;
+  }
+  pipe.seed(po.start_node, Eigen::Isometry3d::Identity());
+  VisualOdometry vo(c, pc.vo);
+  NodeMatcher matcher(left_camera(c), c.width, c.height, pc.localiser.max_live, pc.localiser.max_landmarks);
+  const runtime::FrameClock clock = runtime::FrameClock::virtual_clock(po.rate_hz > 0 ? po.rate_hz : 16, po.publish_margin_ms);
+  const int ch = src.channels();
+  std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * ch), r(l.size());
+  std::vector<double> vo_us, att_us, att_model;
+  std::vector<int> vo_features;
+  std::vector<Eigen::Vector3d> rows;  // 1, n_live, n_landmarks
+  const int n = std::min(src.frame_count(), max_frames);
+  for (int i = 0; i < n; ++i) {
+    const ImageU8 lv = make_view(l.data(), c.width, c.height, ch), rv = make_view(r.data(), c.width, c.height, ch);
+    if (auto st = src.read_frame(i, lv, rv); !st) {
+      std::fprintf(stderr, "bench_frame_costs: %s\n", st.message);
+      return 1;
+    }
+    auto t0 = Clock::now();
+    const VoResult v = vo.process(as_const(lv), as_const(rv), std::uint64_t(i));
+    vo_us.push_back(us_since(t0));
+    vo_features.push_back(v.features);
+    const pipeline::FrameOutput& fo = pipe.process(as_const(lv), as_const(rv), std::uint64_t(i), clock, Clock::now());
+    const Localiser& loc = pipe.localiser();
+    for (int k = 0; k < fo.loc.rounds.jobs_run; ++k) {
+      const AttemptSlot& s = loc.slot(k);
+      if (!s.available) continue;
+      const mapstore::CachedNode* node = pipe.bundle().node(s.node);
+      if (!node) continue;
+      t0 = Clock::now();
+      const NodeMatch m = matcher.match(loc.live(), loc.live_count(), node->landmarks, int(node->count), &loc.prior(k),
+                                        pc.localiser.match, std::uint64_t(i) * 977 + s.node);
+      att_us.push_back(us_since(t0));
+      (void)m;
+      rows.push_back(Eigen::Vector3d(1, loc.live_count(), node->count));
+      att_model.push_back(double(clock.attempt_cost(loc.live_count(), int(node->count)).count()));
+    }
+    if (i % 200 == 0) std::fprintf(stderr, "\rbench_frame_costs: frame %d/%d", i, n);
+  }
+  std::fprintf(stderr, "\n");
+  Eigen::MatrixXd A(rows.size(), 3);
+  Eigen::VectorXd b(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    A.row(Eigen::Index(k)) = rows[k].transpose();
+    b(Eigen::Index(k)) = att_us[k];
+  }
+  const Eigen::Vector3d fit = rows.size() >= 3 ? Eigen::Vector3d(A.colPivHouseholderQr().solve(b)) : Eigen::Vector3d::Zero();
+  const runtime::CostModel& m = clock.model();
+  std::printf("frames %d, attempts timed %zu\n", n, att_us.size());
+  std::printf("VO per frame: median %.0f us, p90 %.0f us, p99 %.0f us (model %.0f us)\n", pct(vo_us, 0.5), pct(vo_us, 0.9),
+              pct(vo_us, 0.99), m.vo_us);
+  std::printf("attempt: median %.0f us, p90 %.0f us, p99 %.0f us; model: median %.0f us, p90 %.0f us\n", pct(att_us, 0.5),
+              pct(att_us, 0.9), pct(att_us, 0.99), pct(att_model, 0.5), pct(att_model, 0.9));
+  std::printf("least squares: attempt_us = %.1f + %.3f * n_live + %.3f * n_landmarks\n", fit(0), fit(1), fit(2));
+  std::printf("model:         attempt_us = %.1f + %.3f * n_live + %.3f * n_landmarks\n", m.attempt_us, m.attempt_per_live_us,
+              m.attempt_per_landmark_us);
+  return 0;
+}

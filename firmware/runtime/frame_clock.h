@@ -1,0 +1,61 @@
+#pragma once
+// The one clock interface of the frame path. A frame has 1/rate seconds (the pod's budget: 1/16 s), less
+// a margin kept free for publishing on CAN; VO runs first, and the localisation rounds get what is left.
+// Two clocks implement it:
+// - wall: the pod. The rounds' deadline is an absolute steady_clock point, t_in + period - margin, so a
+//   frame really ends on time however loaded the machine is.
+// - virtual: dub4-eval and the tests. Nothing is timed: VO and every attempt are charged a modelled
+//   cost (CostModel), and the worker pool charges each round its slowest attempt against the budget. The
+//   same log with the same N_p and N_r then runs the same rounds on every run and every machine, and the
+//   budget is the pod's, so what is evaluated is what the pod would do on a machine like the one the
+//   model was measured on (docs/BENCHMARKS.md, "cost model").
+#include <algorithm>
+#include <cstdint>
+
+#include "firmware/runtime/deadline.h"
+
+namespace dub4::runtime {
+
+// Modelled costs in microseconds, fitted to this project's own timings (bench_frame_costs): VO per
+// frame, and one localisation attempt as a function of the features it matches.
+struct CostModel {
+  double vo_us = 3500, vo_per_feature_us = 0;
+  double attempt_us = 250, attempt_per_live_us = 0.6, attempt_per_landmark_us = 0.6;
+};
+
+class FrameClock {
+ public:
+  static FrameClock wall(double rate_hz, double publish_margin_ms) { return FrameClock(false, rate_hz, publish_margin_ms, {}); }
+  static FrameClock virtual_clock(double rate_hz, double publish_margin_ms, const CostModel& model = {}) {
+    return FrameClock(true, rate_hz, publish_margin_ms, model);
+  }
+
+  bool is_virtual() const { return virtual_; }
+  double period_s() const { return period_s_; }
+  const CostModel& model() const { return model_; }
+
+  // The deadline for the localisation rounds of a frame that came in at t_in (wall) and whose VO saw
+  // vo_features features (virtual: VO is charged its modelled cost first).
+  Deadline localisation(Clock::time_point t_in, int vo_features) const {
+    if (!virtual_) return Deadline(t_in + std::chrono::duration_cast<Clock::duration>(usable()));
+    const Micros vo = cost(model_.vo_us + model_.vo_per_feature_us * std::max(0, vo_features));
+    return Deadline::virtual_budget(std::max(Micros{0}, usable() - vo));
+  }
+  // What one attempt is charged on the virtual clock (the wall clock times attempts instead).
+  Micros attempt_cost(int n_live, int n_landmarks) const {
+    return cost(model_.attempt_us + model_.attempt_per_live_us * std::max(0, n_live) +
+                model_.attempt_per_landmark_us * std::max(0, n_landmarks));
+  }
+
+ private:
+  FrameClock(bool v, double rate_hz, double margin_ms, const CostModel& m)
+      : virtual_(v), period_s_(1.0 / (rate_hz > 0 ? rate_hz : 16.0)), margin_ms_(std::max(0.0, margin_ms)), model_(m) {}
+  static Micros cost(double us) { return Micros(std::int64_t(us + 0.5)); }
+  Micros usable() const { return std::max(Micros{0}, cost(period_s_ * 1e6 - margin_ms_ * 1e3)); }
+
+  bool virtual_ = false;
+  double period_s_ = 1.0 / 16, margin_ms_ = 2;
+  CostModel model_;
+};
+
+}  // namespace dub4::runtime
