@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <string>
 
 #include "core/geometry/pose_solver.h"
 #include "core/graph/graph_search.h"
@@ -27,7 +28,8 @@ double angle_deg(const Eigen::Isometry3d& T) { return Eigen::AngleAxisd(T.linear
 }  // namespace
 
 Result find_closures(const MapDb& db, const GraphArrays& g, const std::vector<NewNode>& nodes, const MonoCamera& cam,
-                     int width, int height, const ClosureConfig& cfg, std::vector<Closure>& out, ClosureStats& stats) {
+                     int width, int height, const ClosureConfig& cfg, std::vector<Closure>& out, ClosureStats& stats,
+                     const ClosureSeed* seed) {
   out.clear();
   stats = ClosureStats{};
   if (g.node_ids.empty()) return {};
@@ -60,6 +62,13 @@ Result find_closures(const MapDb& db, const GraphArrays& g, const std::vector<Ne
   Eigen::Isometry3d T_anchor_live = Eigen::Isometry3d::Identity();  // new node in the anchor's frame
   double since_closure = 0;
   int since_sweep = cfg.global_every;  // sweep at the first node
+  if (seed) {
+    const auto at = std::find(g.node_ids.begin(), g.node_ids.end(), seed->node);
+    if (at == g.node_ids.end()) return Result::error("closure seed: node " + std::to_string(seed->node) + " is not in the map");
+    anchored = true;
+    anchor = std::uint32_t(at - g.node_ids.begin());
+    T_anchor_live = seed->T_node_first;
+  }
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     if (i > 0) {
       T_anchor_live = T_anchor_live * nodes[i].T_prev_this;

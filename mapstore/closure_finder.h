@@ -5,7 +5,9 @@
 // node's candidates are a breadth-first search around the last matched node, with the prior carried
 // forward by the new experience's own odometry. Until then, and after losing the thread for longer
 // than `reacquire_after_m`, every `global_every` node is tried against the whole map without a prior
-// (place recognition replaces that sweep in a later issue).
+// (place recognition replaces that sweep in a later issue). A new experience whose start is already
+// known in the map (a pod's, anchored to the node it left: journal_merge) starts from that seed
+// instead, as if its first node had closed there. `dub4-map build` and `dub4-map merge` both use it.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
@@ -41,13 +43,20 @@ struct Closure {
   bool global = false;  // found by a whole-map sweep
 };
 
+// Where the new experience starts in the map: its first node in `node`'s frame (a map node id).
+struct ClosureSeed {
+  std::int64_t node = 0;
+  Eigen::Isometry3d T_node_first = Eigen::Isometry3d::Identity();
+};
+
 struct ClosureStats {
   int tried_nodes = 0, attempts = 0, closures = 0, global_sweeps = 0;
 };
 
-// graph/map_db: the map before the new experience (its node ids in graph.node_ids).
+// graph/map_db: the map before the new experience (its node ids in graph.node_ids). seed: nullptr when
+// the start is unknown; a seed naming a node not in the graph is an error.
 Result find_closures(const MapDb& db, const GraphArrays& graph, const std::vector<NewNode>& nodes,
                      const MonoCamera& camera, int width, int height, const ClosureConfig& cfg,
-                     std::vector<Closure>& out, ClosureStats& stats);
+                     std::vector<Closure>& out, ClosureStats& stats, const ClosureSeed* seed = nullptr);
 
 }  // namespace dub4::mapstore

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -17,6 +18,7 @@ struct Link {
   bool present = false;
   std::uint32_t experience = 0, sequence = 0;  // the map node, as the pod's bundle named it
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 6, 6> covariance = unrecorded_link_covariance();  // versions 1 and 2 have none
 };
 
 struct Node {
@@ -52,15 +54,11 @@ struct PathEdge {
 
 struct Journal {
   int version = 0;
-  std::string uuid, pod_id, calib_hash, created;
+  std::string uuid, pod_id, calib_hash, created, calibration;
   std::uint64_t map_revision = 0;
   std::vector<Experience> experiences;
   std::vector<PathEdge> path;
 };
-
-// The pod's anchor and resume links are matches, not odometry: the same fixed covariance the host's
-// experience policy gives them (tools/eval/experience_recorder.cpp).
-const Eigen::Matrix<double, 6, 6> kLinkCovariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
 
 struct Db {
   sqlite3* db = nullptr;
@@ -105,6 +103,27 @@ bool read_covariance(sqlite3_stmt* s, int col, Eigen::Matrix<double, 6, 6>& C) {
   return true;
 }
 
+// journal_meta's "calibration" (firmware/journal/journal_writer.cpp): width height fx fy cx cy baseline
+// and T_vehicle_camera's 3x4 [R | t], row-major, in full precision.
+bool parse_calibration(const std::string& text, StereoCalib& c) {
+  double v[19];
+  const char* p = text.c_str();
+  for (double& x : v) {
+    char* end = nullptr;
+    x = std::strtod(p, &end);
+    if (end == p || !std::isfinite(x)) return false;
+    p = end;
+  }
+  while (*p == ' ') ++p;
+  if (*p) return false;
+  c = StereoCalib{};
+  c.width = int(v[0]), c.height = int(v[1]);
+  c.fx = v[2], c.fy = v[3], c.cx = v[4], c.cy = v[5], c.baseline = v[6];
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 4; ++k) c.T_vehicle_camera.matrix()(r, k) = v[7 + 4 * r + k];
+  return double(c.width) == v[0] && double(c.height) == v[1] && c.width > 0 && c.height > 0 && c.fx > 0 && c.fy > 0;
+}
+
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -146,6 +165,7 @@ bool read_meta(sqlite3* db, const std::string& path, Journal& j, MergeReport& r)
       else if (key == "calib_hash") j.calib_hash = value;
       else if (key == "map_revision") revision = value;
       else if (key == "created") j.created = value;
+      else if (key == "calibration") j.calibration = value;
     }
     if (format != kJournalFormat) {
       fail(r, MergeError::NotAJournal, path + ": not a dub4 journal (format '" + format + "')");
@@ -223,7 +243,8 @@ bool read_content(sqlite3* db, const std::string& path, Journal& j, MergeReport&
     if (!st.done()) return corrupt(std::string("odometry: ") + sqlite3_errmsg(db));
   }
   {
-    Stmt st(db, "SELECT experience, kind, map_experience, map_sequence, transform FROM links");
+    Stmt st(db, j.version >= 3 ? "SELECT experience, kind, map_experience, map_sequence, transform, covariance FROM links"
+                               : "SELECT experience, kind, map_experience, map_sequence, transform FROM links");
     while (st.row()) {
       const auto e = experience_at.find(sqlite3_column_int64(st.s, 0));
       const std::string kind = text(st.s, 1);
@@ -233,6 +254,8 @@ bool read_content(sqlite3* db, const std::string& path, Journal& j, MergeReport&
       l.experience = std::uint32_t(sqlite3_column_int64(st.s, 2));
       l.sequence = std::uint32_t(sqlite3_column_int64(st.s, 3));
       if (!read_transform(st.s, 4, l.T)) return corrupt(kind + " link of experience " + std::to_string(e->first) + ": bad transform");
+      if (j.version >= 3 && !read_covariance(st.s, 5, l.covariance))
+        return corrupt(kind + " link of experience " + std::to_string(e->first) + ": bad covariance");
     }
     if (!st.done()) return corrupt(std::string("links: ") + sqlite3_errmsg(db));
   }
@@ -293,8 +316,10 @@ Result index_host(const MapDb& host, HostNodes& out, std::vector<ExperienceInfo>
   return {};
 }
 
+// closures: along the experience, src the node's sequence, dst a host node (find_closures).
 Result write_experience(MapDb& host, const Journal& j, const Experience& x, const std::string& uuid, std::int64_t anchor,
-                        std::int64_t resume, std::vector<std::int64_t>& ids, MergeReport& rep) {
+                        std::int64_t resume, const std::vector<Closure>& closures, std::vector<std::int64_t>& ids,
+                        MergeReport& rep) {
   std::int64_t exp = 0, prev = -1;
   const std::string source = "pod " + j.pod_id + " journal " + j.uuid + " experience " + std::to_string(x.id);
   if (auto r = host.begin_experience(uuid, x.condition, source, exp); !r) return r;
@@ -305,11 +330,14 @@ Result write_experience(MapDb& host, const Journal& j, const Experience& x, cons
     r = host.add_node(exp, int(k), n.time, id);
     ids.push_back(id);
     if (r) r = host.put_landmarks(id, n.landmarks);
-    if (r && k == 0) r = host.add_edge(anchor, id, EdgeKind::LoopClosure, x.anchor.T, kLinkCovariance);
+    if (r && k == 0) r = host.add_edge(anchor, id, EdgeKind::LoopClosure, x.anchor.T, x.anchor.covariance);
     if (r && k > 0) r = host.add_edge(prev, id, EdgeKind::Odometry, n.T_prev_this, n.covariance);
     prev = id;
   }
-  if (r && resume >= 0) r = host.add_edge(prev, resume, EdgeKind::LoopClosure, x.resume.T, kLinkCovariance);
+  if (r && resume >= 0) r = host.add_edge(prev, resume, EdgeKind::LoopClosure, x.resume.T, x.resume.covariance);
+  for (std::size_t c = 0; r && c < closures.size(); ++c)
+    r = host.add_edge(ids[std::size_t(closures[c].src)], closures[c].dst, EdgeKind::LoopClosure, closures[c].T_src_dst,
+                      closures[c].covariance);
   if (r) r = host.commit_experience();
   if (!r) {
     host.rollback();
@@ -317,7 +345,8 @@ Result write_experience(MapDb& host, const Journal& j, const Experience& x, cons
   }
   ++rep.experiences;
   rep.nodes += int(x.nodes.size());
-  rep.loop_closures += 1 + (resume >= 0);
+  rep.loop_closures += 1 + (resume >= 0) + int(closures.size());
+  rep.closures_along += int(closures.size());
   for (const Node& n : x.nodes) rep.landmarks += (long long)n.landmarks.size();
   return {};
 }
@@ -363,6 +392,13 @@ std::vector<PathEdgeInfo> host_path(const Journal& j, const HostNodes& nodes,
 
 }  // namespace
 
+Eigen::Matrix<double, 6, 6> unrecorded_link_covariance() {
+  Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+  const double rad = M_PI / 180;
+  C.diagonal() << 0.25 * 0.25, 0.25 * 0.25, 0.25 * 0.25, rad * rad, rad * rad, rad * rad;
+  return C;
+}
+
 const char* merge_error_name(MergeError e) {
   switch (e) {
     case MergeError::None: return "ok";
@@ -379,7 +415,7 @@ const char* merge_error_name(MergeError e) {
 
 std::string merged_journal_key(const std::string& uuid) { return "merged_journal:" + uuid; }
 
-MergeReport merge_journal(MapDb& host, const std::string& path) {
+MergeReport merge_journal(MapDb& host, const std::string& path, const MergeOptions& opt) {
   MergeReport rep;
   Journal j;
   {
@@ -406,6 +442,27 @@ MergeReport merge_journal(MapDb& host, const std::string& path) {
   if (std::uint64_t(host.revision()) < j.map_revision)
     return fail(rep, MergeError::MapMismatch, path + ": journal recorded against map revision " + std::to_string(j.map_revision) +
                                                   ", newer than this map's " + std::to_string(host.revision()) + ": another map?");
+  // The camera the journal's nodes were seen with, for loop closures along each new experience: the
+  // pod's, as the journal recorded it, else the caller's; either must be the camera of calib_hash.
+  StereoCalib calib;
+  bool have_camera = false;
+  if (!j.calibration.empty()) {
+    if (!parse_calibration(j.calibration, calib))
+      return fail(rep, MergeError::Corrupt, path + ": journal calibration unreadable ('" + j.calibration + "')");
+    if (calib_hash(calib) != std::strtoull(j.calib_hash.c_str(), nullptr, 16))
+      return fail(rep, MergeError::Corrupt, path + ": journal calibration does not hash to its calib_hash " + j.calib_hash);
+    have_camera = true;
+  } else if (opt.calibration) {
+    if (calib_hash(*opt.calibration) != std::strtoull(j.calib_hash.c_str(), nullptr, 16))
+      return fail(rep, MergeError::CalibrationMismatch, path + ": the calibration given is not the journal's (" +
+                                                            j.calib_hash + "): nothing merged");
+    calib = *opt.calibration;
+    have_camera = true;
+  }
+  rep.closures_searched = have_camera && opt.find_closures;
+  if (!have_camera && opt.find_closures)
+    rep.closures_note = "no loop closures along new experiences: the journal has no calibration (schema " +
+                        std::to_string(j.version) + "); give the camera's to find them";
   HostNodes nodes;
   std::vector<ExperienceInfo> exps;
   if (auto r = index_host(host, nodes, exps); !r) return fail(rep, MergeError::Write, r.message);
@@ -439,7 +496,27 @@ MergeReport merge_journal(MapDb& host, const std::string& path) {
       for (std::size_t k = 0; k < x.nodes.size(); ++k) ids.push_back(nodes.find(std::uint32_t(present), std::uint32_t(k)));
       continue;
     }
-    if (auto r = write_experience(host, j, x, uuid, links[i].first, links[i].second, ids, rep); !r)
+    // Loop closures along it (thesis §4.3.3) against everything the map has before it, by the
+    // builder's closure finder, seeded at its anchor. Found before its transaction opens.
+    std::vector<Closure> closures;
+    if (rep.closures_searched) {
+      GraphArrays before;
+      if (auto r = host.load_graph(before); !r) return fail(rep, MergeError::Write, r.message);
+      std::vector<NewNode> along(x.nodes.size());
+      for (std::size_t k = 0; k < x.nodes.size(); ++k) {
+        along[k].id = std::int64_t(k);  // its sequence: host ids exist only once written
+        along[k].landmarks = x.nodes[k].landmarks;
+        if (k > 0) along[k].T_prev_this = x.nodes[k].T_prev_this;
+      }
+      const ClosureSeed seed{links[i].first, x.anchor.T};
+      ClosureStats stats;
+      if (auto r = find_closures(host, before, along, left_camera(calib), calib.width, calib.height, opt.closure, closures,
+                                 stats, &seed);
+          !r)
+        return fail(rep, MergeError::Write, path + ": loop closures along experience " + std::to_string(x.id) + ": " + r.message);
+      rep.closure_attempts += stats.attempts;
+    }
+    if (auto r = write_experience(host, j, x, uuid, links[i].first, links[i].second, closures, ids, rep); !r)
       return fail(rep, MergeError::Write, r.message + " (experiences before it are merged; run the merge again)");
   }
   const std::vector<PathEdgeInfo> path_edges = host_path(j, nodes, made, rep);
@@ -452,7 +529,8 @@ MergeReport merge_journal(MapDb& host, const std::string& path) {
     rep.path_edges = int(path_edges.size());
   }
   const std::string record = now_utc() + " pod " + j.pod_id + ", " + std::to_string(j.experiences.size()) + " experiences, " +
-                             std::to_string(path_edges.size()) + " path edges";
+                             std::to_string(path_edges.size()) + " path edges, " + std::to_string(rep.closures_along) +
+                             " loop closures along them";
   if (auto r = host.set_meta(merged_journal_key(j.uuid), record); !r) return fail(rep, MergeError::Write, r.message);
   return rep;
 }

@@ -1,5 +1,6 @@
 #include "mapstore/landmark_blob.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "core/common/crc32.h"
@@ -11,14 +12,6 @@ constexpr std::uint16_t kVersion = 1;
 constexpr std::size_t kHeader = 12, kEntry = 16 + 4 + 32, kTrailer = 4;
 
 // Explicit little-endian (de)serialisation, so the blob is the same on every host.
-void put_u32(std::vector<std::uint8_t>& b, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) b.push_back(std::uint8_t(v >> (8 * i)));
-}
-void put_f32(std::vector<std::uint8_t>& b, float f) {
-  std::uint32_t v;
-  std::memcpy(&v, &f, 4);
-  put_u32(b, v);
-}
 std::uint32_t get_u32(const std::uint8_t* p) {
   return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
 }
@@ -31,18 +24,36 @@ float get_f32(const std::uint8_t* p) {
 
 }  // namespace
 
-std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms) {
-  std::vector<std::uint8_t> b;
-  b.reserve(kHeader + lms.size() * kEntry + kTrailer);
-  b.insert(b.end(), {'D', 'L', 'M', 'K', std::uint8_t(kVersion & 0xFF), std::uint8_t(kVersion >> 8), 0, 0});
-  put_u32(b, std::uint32_t(lms.size()));
-  for (const auto& l : lms) {
-    for (int i = 0; i < 4; ++i) put_f32(b, l.X[i]);
-    b.insert(b.end(), {std::uint8_t(l.type), 0, 0, 0});
+std::size_t landmark_blob_size(std::size_t count) { return kHeader + count * kEntry + kTrailer; }
+
+std::size_t encode_landmarks(const StoredLandmark* lms, std::size_t count, std::uint8_t* out, std::size_t capacity) {
+  const std::size_t size = landmark_blob_size(count);
+  if (capacity < size) return 0;
+  std::uint8_t* b = out;
+  const auto put_u32 = [&b](std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) *b++ = std::uint8_t(v >> (8 * i));
+  };
+  const std::uint8_t head[8] = {'D', 'L', 'M', 'K', std::uint8_t(kVersion & 0xFF), std::uint8_t(kVersion >> 8), 0, 0};
+  b = std::copy(head, head + 8, b);
+  put_u32(std::uint32_t(count));
+  for (std::size_t k = 0; k < count; ++k) {
+    const StoredLandmark& l = lms[k];
+    for (int i = 0; i < 4; ++i) {
+      std::uint32_t v;
+      std::memcpy(&v, &l.X[i], 4);
+      put_u32(v);
+    }
+    *b++ = std::uint8_t(l.type), *b++ = 0, *b++ = 0, *b++ = 0;
     for (std::uint64_t w : l.descriptor.bits)
-      for (int i = 0; i < 8; ++i) b.push_back(std::uint8_t(w >> (8 * i)));
+      for (int i = 0; i < 8; ++i) *b++ = std::uint8_t(w >> (8 * i));
   }
-  put_u32(b, crc32(b.data(), b.size()));
+  put_u32(crc32(out, size - kTrailer));
+  return size;
+}
+
+std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms) {
+  std::vector<std::uint8_t> b(landmark_blob_size(lms.size()));
+  encode_landmarks(lms.data(), lms.size(), b.data(), b.size());
   return b;
 }
 

@@ -16,6 +16,10 @@ namespace dub4::mapstore {
 using StoredLandmark = MapLandmark;
 
 std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms);
+// The same BLOB into a caller's buffer, without allocating (the pod journal's writer): its size, or 0
+// when it needs more than `capacity` bytes (landmark_blob_size(count)).
+std::size_t encode_landmarks(const StoredLandmark* lms, std::size_t count, std::uint8_t* out, std::size_t capacity);
+std::size_t landmark_blob_size(std::size_t count);
 // Empty string on success, else what is wrong (bad magic, version, size, checksum).
 std::string decode_landmarks(const std::uint8_t* data, std::size_t size, std::vector<StoredLandmark>& out);
 

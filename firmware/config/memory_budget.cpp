@@ -91,15 +91,18 @@ u64 vo_bytes(const VoConfig& c, u64 width, u64 height) {
 }
 
 // PodJournal: max_pending + 1 experience slots (one may be recording while the others wait), the slot
-// rings, and the path edge ring plus the writer's batch. As its constructor raises the landmark arena
-// to hold at least one full node, so does this.
+// rings, the path edge ring plus the writer's batch, and the writer's SQLite heap (its arena, one
+// control byte per 64-byte block, alignment slack). As its constructor raises the landmark arena to
+// hold at least one full node, so does this.
 u64 journal_bytes(const journal::JournalCapacity& c) {
   const u64 slots = u64(std::max(c.max_pending_experiences, 1)) + 1;
   const u64 arena = u64(std::max({c.max_landmarks_per_experience, c.max_landmarks_per_node, 1}));
   const u64 edges = u64(std::max(c.max_path_edges, 1));
+  const u64 heap = c.sqlite_heap_bytes > 0 ? u64(c.sqlite_heap_bytes) : 0;
+  const u64 sqlite = heap ? heap + heap / 64 + 64 : 0;
   return slots * (u64(std::max(c.max_nodes_per_experience, 1)) * sizeof(journal::JournalNode) +
                   arena * sizeof(MapLandmark) + 2 * sizeof(int)) +
-         2 * edges * sizeof(journal::PathEdgeRecord);
+         2 * edges * sizeof(journal::PathEdgeRecord) + sqlite;
 }
 
 }  // namespace

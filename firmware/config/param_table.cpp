@@ -306,6 +306,8 @@ const std::array kParams = {
           {1, 3600000}, "...or after this long, so path memory reaches the flash anyway, milliseconds"},
     Param{"journal.max_file_bytes", [](C c) -> FieldRef { return &c.journal.capacity.max_file_bytes; }, "0",
           {0, 9007199254740992.0}, "journal size limit on the pod's flash, bytes (0: none)"},
+    Param{"journal.sqlite_heap_bytes", [](C c) -> FieldRef { return &c.journal.capacity.sqlite_heap_bytes; },
+          "8388608", {0, 1 << 30}, "the journal writer's SQLite memory, allocated at init, bytes (0: the process heap)"},
     Param{"journal.min_experience_m", [](C c) -> FieldRef { return &c.journal.min_experience_m; }, "5",
           {0, 10000}, "shorter failed stretches are bridged by VO, not recorded, metres"},
 };

@@ -265,5 +265,7 @@ journal:
   flush_interval_ms: 1000
   # journal size limit on the pod's flash, bytes (0: none). [0, 9007199254740992]
   max_file_bytes: 0
+  # the journal writer's SQLite memory, allocated at init, bytes (0: the process heap). [0, 1073741824]
+  sqlite_heap_bytes: 8388608
   # shorter failed stretches are bridged by VO, not recorded, metres. [0, 10000]
   min_experience_m: 5

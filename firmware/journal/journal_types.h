@@ -33,6 +33,9 @@ struct JournalCapacity {
   int path_batch = 64;                // the writer wakes once this many path edges wait...
   int flush_interval_ms = 1000;       // ...or after this long, so path memory reaches the flash anyway
   long long max_file_bytes = 0;       // journal size limit on the pod's flash, 0: none (beyond it: "disk full")
+  // The writer's SQLite memory (firmware/journal/sqlite_heap.h), allocated at construction; 0: SQLite's
+  // default allocator (the process heap; host tools). What it must hold: docs/JOURNAL.md.
+  long long sqlite_heap_bytes = 8 << 20;
 };
 
 struct JournalNode {
@@ -64,11 +67,13 @@ struct ExperienceSlot {
   std::uint32_t id = 0;  // experiences.id in the journal: journal NodeRefs name it
   NodeRef anchor;
   Eigen::Isometry3d T_anchor_first = Eigen::Isometry3d::Identity();  // node 0 in the anchor's frame
+  Eigen::Matrix<double, 6, 6> cov_anchor_first = Eigen::Matrix<double, 6, 6>::Zero();
   double start_time = 0;
   char condition[64] = {};
   bool resumed = false;
   NodeRef resume;
   Eigen::Isometry3d T_last_resume = Eigen::Isometry3d::Identity();  // resume node in the last kept node's frame
+  Eigen::Matrix<double, 6, 6> cov_last_resume = Eigen::Matrix<double, 6, 6>::Zero();
   BoundedVector<JournalNode> nodes;
   BoundedVector<MapLandmark> landmarks;
 

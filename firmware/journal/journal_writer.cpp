@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
@@ -16,9 +17,11 @@ namespace {
 
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "journal blobs are little-endian doubles");
 
-// Schema version 2 (mapstore::kJournalSchemaVersion). Nodes are named by journal row ids inside the
-// journal; links name map nodes by NodeRef (bundle experience index, sequence); path edges name either
-// kind of node, map or journal (experiences.id, which the frame path assigns, and sequence).
+// Schema version 3 (mapstore::kJournalSchemaVersion). Nodes are named by journal row ids inside the
+// journal; links name map nodes by NodeRef (bundle experience index, sequence) and carry the pod's
+// covariance of their transform; path edges name either kind of node, map or journal (experiences.id,
+// which the frame path assigns, and sequence). journal_meta may hold the pod's calibration, so the
+// merge can match the journal's nodes against the map (loop closures along new experiences).
 const char* const kSchema = R"sql(
 CREATE TABLE journal_meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE experiences (
@@ -34,7 +37,8 @@ CREATE TABLE links (
   experience INTEGER NOT NULL REFERENCES experiences(id) ON DELETE CASCADE,
   kind TEXT NOT NULL CHECK (kind IN ('anchor', 'resume')),
   map_experience INTEGER NOT NULL, map_sequence INTEGER NOT NULL,
-  transform BLOB NOT NULL CHECK (length(transform) = 96), PRIMARY KEY (experience, kind));
+  transform BLOB NOT NULL CHECK (length(transform) = 96), covariance BLOB NOT NULL CHECK (length(covariance) = 288),
+  PRIMARY KEY (experience, kind));
 CREATE TABLE path_edges (
   id INTEGER PRIMARY KEY,
   src_kind TEXT NOT NULL CHECK (src_kind IN ('map', 'journal')), src_experience INTEGER NOT NULL, src_sequence INTEGER NOT NULL,
@@ -46,13 +50,12 @@ CREATE TABLE path_edges (
 // (disk full) after the edge was queued; the merge skips such edges.
 const char* kind_name(NodeKind k) { return k == NodeKind::Journal ? "journal" : "map"; }
 
-std::string now_utc() {
+// Into the caller's buffer: the writer thread builds no strings.
+void now_utc(char (&b)[32]) {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
   gmtime_r(&t, &tm);
-  char b[32];
-  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return b;
+  if (!std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm)) b[0] = 0;
 }
 
 // RFC 4122 version 4: the journal's identity, by which the host remembers it was merged.
@@ -89,6 +92,21 @@ void pack(const Eigen::Matrix<double, 6, 6>& C, double out[36]) {
 
 bool exec(sqlite3* db, const char* sql) { return sqlite3_exec(db, sql, nullptr, nullptr, nullptr) == SQLITE_OK; }
 
+// The calibration as journal_meta stores it: every value in full precision (%.17g), so the merge reads
+// back exactly the camera the pod had (mapstore/journal_merge.cpp parses it and checks its hash).
+std::string calibration_text(const StereoCalib& c) {
+  std::string s;
+  char b[40];
+  const auto put = [&](double v) {
+    std::snprintf(b, sizeof b, s.empty() ? "%.17g" : " %.17g", v);
+    s += b;
+  };
+  put(c.width), put(c.height), put(c.fx), put(c.fy), put(c.cx), put(c.cy), put(c.baseline);
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 4; ++k) put(c.T_vehicle_camera.matrix()(r, k));
+  return s;
+}
+
 int pragma_int(sqlite3* db, const char* sql) {  // -1 when it cannot be read
   sqlite3_stmt* st = nullptr;
   int v = -1;
@@ -102,7 +120,8 @@ int pragma_int(sqlite3* db, const char* sql) {  // -1 when it cannot be read
 JournalWriter::~JournalWriter() { close(); }
 
 void JournalWriter::close() {
-  for (sqlite3_stmt** st : {&insert_experience_, &insert_node_, &insert_odometry_, &insert_link_, &insert_path_edge_}) {
+  for (sqlite3_stmt** st : {&insert_experience_, &insert_node_, &insert_odometry_, &insert_link_, &insert_path_edge_,
+                            &begin_, &commit_, &rollback_}) {
     sqlite3_finalize(*st);
     *st = nullptr;
   }
@@ -127,6 +146,12 @@ hal::Status JournalWriter::open(const std::string& path, const JournalIdentity& 
     close();
     return s;
   }
+  // The page cache SQLite may hold (negative: KiB), so the writer's SQLite memory has a bound.
+  {
+    char sql[64];
+    std::snprintf(sql, sizeof sql, "PRAGMA cache_size = -%d", std::max(1, int(kCacheBytes / 1024)));
+    exec(db_, sql);
+  }
   if (max_file_bytes > 0) {  // SQLite then fails writes with SQLITE_FULL, exactly like a full flash
     const long long pages = max_file_bytes / pragma_int(db_, "PRAGMA page_size");
     char sql[64];
@@ -150,17 +175,19 @@ hal::Status JournalWriter::open(const std::string& path, const JournalIdentity& 
       "INSERT INTO experiences (id, started, condition, written) VALUES (?, ?, ?, ?)",
       "INSERT INTO nodes (experience, sequence, timestamp, landmarks) VALUES (?, ?, ?, ?)",
       "INSERT INTO odometry (src, dst, transform, covariance) VALUES (?, ?, ?, ?)",
-      "INSERT INTO links (experience, kind, map_experience, map_sequence, transform) VALUES (?, ?, ?, ?, ?)",
+      "INSERT INTO links (experience, kind, map_experience, map_sequence, transform, covariance) VALUES (?, ?, ?, ?, ?, ?)",
       "INSERT INTO path_edges (src_kind, src_experience, src_sequence, dst_kind, dst_experience, dst_sequence, timestamp) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?)"};
-  sqlite3_stmt** out[] = {&insert_experience_, &insert_node_, &insert_odometry_, &insert_link_, &insert_path_edge_};
-  for (int i = 0; i < 5; ++i)
+      "VALUES (?, ?, ?, ?, ?, ?, ?)",
+      "BEGIN IMMEDIATE", "COMMIT", "ROLLBACK"};
+  sqlite3_stmt** out[] = {&insert_experience_, &insert_node_, &insert_odometry_, &insert_link_, &insert_path_edge_,
+                          &begin_, &commit_, &rollback_};
+  for (int i = 0; i < 8; ++i)
     if (sqlite3_prepare_v2(db_, sql[i], -1, out[i], nullptr) != SQLITE_OK) {
       s = hal::Status::error("%s: journal statements: %s", path.c_str(), sqlite3_errmsg(db_));
       close();
       return s;
     }
-  landmarks_.reserve(max_landmarks_per_node);
+  blob_.assign(mapstore::landmark_blob_size(max_landmarks_per_node), 0);
   return s;
 }
 
@@ -173,19 +200,22 @@ hal::Status JournalWriter::create_schema(const JournalIdentity& id) {
     if (!empty) return hal::Status::error("%s: not a dub4 journal (foreign tables, no version): left untouched", path_.c_str());
   }
   uuid_ = random_uuid();
+  char created[32];
+  now_utc(created);
   const std::pair<const char*, std::string> meta[] = {
       {"format", mapstore::kJournalFormat}, {"uuid", uuid_},     {"map_revision", std::to_string(id.map_revision)},
-      {"calib_hash", hex64(id.calib_hash)}, {"pod_id", id.pod_id}, {"created", now_utc()}};
+      {"calib_hash", hex64(id.calib_hash)}, {"pod_id", id.pod_id}, {"created", created}};
   bool ok = exec(db_, "BEGIN IMMEDIATE") && exec(db_, kSchema);
   sqlite3_stmt* st = nullptr;
   ok = ok && sqlite3_prepare_v2(db_, "INSERT INTO journal_meta (key, value) VALUES (?, ?)", -1, &st, nullptr) == SQLITE_OK;
-  for (const auto& [key, value] : meta) {
-    if (!ok) break;
+  const auto put = [&](const char* key, const std::string& value) {
     sqlite3_reset(st);
     sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 2, value.c_str(), -1, SQLITE_TRANSIENT);
-    ok = sqlite3_step(st) == SQLITE_DONE;
-  }
+    return sqlite3_step(st) == SQLITE_DONE;
+  };
+  for (const auto& [key, value] : meta) ok = ok && put(key, value);
+  if (id.calibration) ok = ok && put("calibration", calibration_text(*id.calibration));
   sqlite3_finalize(st);
   ok = ok && exec(db_, ("PRAGMA user_version = " + std::to_string(mapstore::kJournalSchemaVersion)).c_str()) &&
        exec(db_, "COMMIT");
@@ -242,30 +272,38 @@ bool JournalWriter::step_done(sqlite3_stmt* st) {
 
 bool JournalWriter::fail(const char* what, char* err, std::size_t n) {
   std::snprintf(err, n, "%s: %s: %s", path_.c_str(), what, sqlite3_errmsg(db_));
-  if (!sqlite3_get_autocommit(db_)) exec(db_, "ROLLBACK");  // SQLite may already have rolled back (SQLITE_FULL)
+  if (!sqlite3_get_autocommit(db_)) step_done(rollback_);  // SQLite may already have rolled back (SQLITE_FULL)
   return false;
 }
 
 bool JournalWriter::write_experience(const ExperienceSlot& s, char* err, std::size_t n) {
   if (!db_) return std::snprintf(err, n, "journal not open"), false;
-  if (!exec(db_, "BEGIN IMMEDIATE")) return fail("begin experience", err, n);
-  const std::string written = now_utc();
+  if (!step_done(begin_)) return fail("begin experience", err, n);
+  char written[32];
+  now_utc(written);
   const sqlite3_int64 experience = s.id;
   sqlite3_bind_int64(insert_experience_, 1, experience);
   sqlite3_bind_double(insert_experience_, 2, s.start_time);
   sqlite3_bind_text(insert_experience_, 3, s.condition, -1, SQLITE_STATIC);
-  sqlite3_bind_text(insert_experience_, 4, written.c_str(), -1, SQLITE_STATIC);
+  sqlite3_bind_text(insert_experience_, 4, written, -1, SQLITE_STATIC);
   if (!step_done(insert_experience_)) return fail("new experience", err, n);
   double tf[12], cv[36];
   sqlite3_int64 prev = -1;
   for (std::size_t i = 0; i < s.nodes.size(); ++i) {
     const JournalNode& node = s.nodes[i];
-    landmarks_.assign(s.landmarks.data() + node.first_landmark, s.landmarks.data() + node.first_landmark + node.landmark_count);
-    const std::vector<std::uint8_t> blob = mapstore::encode_landmarks(landmarks_);
+    // Into the buffer sized at open for the largest node the frame path keeps.
+    const std::size_t bytes = mapstore::encode_landmarks(s.landmarks.data() + node.first_landmark, node.landmark_count,
+                                                         blob_.data(), blob_.size());
+    if (!bytes) {
+      std::snprintf(err, n, "%s: node of %u landmarks: more than the journal's node capacity", path_.c_str(),
+                    unsigned(node.landmark_count));
+      step_done(rollback_);
+      return false;
+    }
     sqlite3_bind_int64(insert_node_, 1, experience);
     sqlite3_bind_int64(insert_node_, 2, sqlite3_int64(i));
     sqlite3_bind_double(insert_node_, 3, node.time);
-    sqlite3_bind_blob(insert_node_, 4, blob.data(), int(blob.size()), SQLITE_STATIC);
+    sqlite3_bind_blob(insert_node_, 4, blob_.data(), int(bytes), SQLITE_STATIC);
     if (!step_done(insert_node_)) return fail("node", err, n);
     const sqlite3_int64 id = sqlite3_last_insert_rowid(db_);
     if (prev >= 0) {
@@ -279,24 +317,26 @@ bool JournalWriter::write_experience(const ExperienceSlot& s, char* err, std::si
     }
     prev = id;
   }
-  const auto link = [&](const char* kind, NodeRef ref, const Eigen::Isometry3d& T) {
+  const auto link = [&](const char* kind, NodeRef ref, const Eigen::Isometry3d& T, const Eigen::Matrix<double, 6, 6>& C) {
     pack(T, tf);
+    pack(C, cv);
     sqlite3_bind_int64(insert_link_, 1, experience);
     sqlite3_bind_text(insert_link_, 2, kind, -1, SQLITE_STATIC);
     sqlite3_bind_int64(insert_link_, 3, ref.experience);
     sqlite3_bind_int64(insert_link_, 4, ref.sequence);
     sqlite3_bind_blob(insert_link_, 5, tf, sizeof tf, SQLITE_STATIC);
+    sqlite3_bind_blob(insert_link_, 6, cv, sizeof cv, SQLITE_STATIC);
     return step_done(insert_link_);
   };
-  if (!link("anchor", s.anchor, s.T_anchor_first)) return fail("anchor link", err, n);
-  if (s.resumed && !link("resume", s.resume, s.T_last_resume)) return fail("resume link", err, n);
-  if (!exec(db_, "COMMIT")) return fail("commit experience", err, n);
+  if (!link("anchor", s.anchor, s.T_anchor_first, s.cov_anchor_first)) return fail("anchor link", err, n);
+  if (s.resumed && !link("resume", s.resume, s.T_last_resume, s.cov_last_resume)) return fail("resume link", err, n);
+  if (!step_done(commit_)) return fail("commit experience", err, n);
   return true;
 }
 
 bool JournalWriter::write_path_edges(const PathEdgeRecord* e, std::size_t count, char* err, std::size_t n) {
   if (!db_) return std::snprintf(err, n, "journal not open"), false;
-  if (!exec(db_, "BEGIN IMMEDIATE")) return fail("begin path edges", err, n);
+  if (!step_done(begin_)) return fail("begin path edges", err, n);
   for (std::size_t i = 0; i < count; ++i) {
     sqlite3_bind_text(insert_path_edge_, 1, kind_name(e[i].from.kind), -1, SQLITE_STATIC);
     sqlite3_bind_int64(insert_path_edge_, 2, e[i].from.experience);
@@ -307,7 +347,7 @@ bool JournalWriter::write_path_edges(const PathEdgeRecord* e, std::size_t count,
     sqlite3_bind_double(insert_path_edge_, 7, e[i].time);
     if (!step_done(insert_path_edge_)) return fail("path edge", err, n);
   }
-  if (!exec(db_, "COMMIT")) return fail("commit path edges", err, n);
+  if (!step_done(commit_)) return fail("commit path edges", err, n);
   return true;
 }
 

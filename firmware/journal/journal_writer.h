@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/camera/stereo_calib.h"
 #include "firmware/journal/journal_types.h"
 #include "hal/log/status.h"
 
@@ -19,10 +20,15 @@ namespace dub4::journal {
 struct JournalIdentity {
   std::uint64_t map_revision = 0, calib_hash = 0;
   std::string pod_id;
+  const StereoCalib* calibration = nullptr;  // stored in a new journal when given (calib_hash is its hash)
 };
 
 class JournalWriter {
  public:
+  // SQLite's page cache for the journal connection (PRAGMA cache_size): with the node BLOB buffers it
+  // bounds the connection's memory, which the journal's SQLite heap must hold (pod_journal.h).
+  static constexpr std::size_t kCacheBytes = 1 << 20;
+
   JournalWriter() = default;
   ~JournalWriter();
   JournalWriter(const JournalWriter&) = delete;
@@ -38,6 +44,8 @@ class JournalWriter {
   std::uint32_t next_experience_id() const { return next_experience_id_; }
 
   // One experience in one transaction, under its slot's id; on failure it is rolled back and err says why.
+  // Neither write allocates outside SQLite (statements prepared at open, BLOBs encoded into buffers
+  // sized then); SQLite's own memory comes from whatever heap the calling thread is bound to.
   bool write_experience(const ExperienceSlot& slot, char* err, std::size_t n);
   // Path edges in one transaction.
   bool write_path_edges(const PathEdgeRecord* edges, std::size_t count, char* err, std::size_t n);
@@ -55,9 +63,10 @@ class JournalWriter {
   sqlite3_stmt* insert_odometry_ = nullptr;
   sqlite3_stmt* insert_link_ = nullptr;
   sqlite3_stmt* insert_path_edge_ = nullptr;
+  sqlite3_stmt *begin_ = nullptr, *commit_ = nullptr, *rollback_ = nullptr;
   std::string path_, uuid_;
   std::uint32_t next_experience_id_ = 1;
-  std::vector<MapLandmark> landmarks_;  // one node's landmarks, for mapstore's encoder
+  std::vector<std::uint8_t> blob_;  // one node's landmark BLOB, sized at open for the largest node
 };
 
 }  // namespace dub4::journal

@@ -40,6 +40,7 @@ PodJournal::PodJournal(const JournalCapacity& capacity)
       ready_(std::size_t(slot_count(cap_))),
       free_(std::size_t(slot_count(cap_))),
       path_(std::size_t(cap_.max_path_edges)) {
+  if (cap_.sqlite_heap_bytes > 0) heap_ = std::make_unique<SqliteHeap>(std::size_t(cap_.sqlite_heap_bytes));
   for (int i = 0; i < slot_count(cap_); ++i) {
     slots_.push_back(std::make_unique<ExperienceSlot>(cap_));
     free_.push(i);  // before any thread runs: the writer is this ring's producer from then on
@@ -49,19 +50,36 @@ PodJournal::PodJournal(const JournalCapacity& capacity)
 
 PodJournal::~PodJournal() { close(); }
 
+hal::Status PodJournal::open(const std::string& path, std::uint64_t map_revision, const StereoCalib& calibration,
+                             const std::string& pod_id) {
+  return open(path, {map_revision, calib_hash(calibration), pod_id, &calibration});
+}
+
 hal::Status PodJournal::open(const std::string& path, std::uint64_t map_revision, std::uint64_t calib_hash,
                              const std::string& pod_id) {
+  return open(path, {map_revision, calib_hash, pod_id, nullptr});
+}
+
+hal::Status PodJournal::open(const std::string& path, const JournalIdentity& id) {
   if (is_open()) return hal::Status::error("%s: journal already open (%s)", path.c_str(), writer_.uuid().c_str());
-  if (hal::Status s = writer_.open(path, {map_revision, calib_hash, pod_id}, cap_.max_file_bytes,
-                                   std::size_t(cap_.max_landmarks_per_node));
-      !s)
-    return s;
+  if (heap_ && !SqliteHeap::installed())
+    return hal::Status::error("%s: SQLite was in use before the journal's heap could be installed", path.c_str());
+  if (heap_ && !heap_->ok())
+    return hal::Status::error("%s: no SQLite heap for the journal (%lld bytes; at most %d journals at once)",
+                              path.c_str(), cap_.sqlite_heap_bytes, SqliteHeap::kMaxHeaps);
+  {
+    // The connection, its schema and statements live in the heap from the start, like everything after.
+    SqliteHeap::Bind bind(heap_.get());
+    if (hal::Status s = writer_.open(path, id, cap_.max_file_bytes, std::size_t(cap_.max_landmarks_per_node)); !s)
+      return s;
+  }
   next_id_ = writer_.next_experience_id();  // before the writer thread: the frame path owns it from here
   stop_ = false;
   healthy_ = true;
   try {
     thread_ = std::thread(&PodJournal::writer_main, this);
   } catch (const std::system_error& e) {
+    SqliteHeap::Bind bind(heap_.get());
     writer_.close();
     return hal::Status::error("%s: cannot start the journal writer: %s", path.c_str(), e.what());
   }
@@ -76,7 +94,10 @@ void PodJournal::close() {
   wake();
   thread_.join();
   running_.store(false, std::memory_order_release);
-  writer_.close();
+  {
+    SqliteHeap::Bind bind(heap_.get());
+    writer_.close();
+  }
   if (current_ >= 0) held_ = current_;  // an experience not ended is discarded
   current_ = -1;
   recording_ = Recording::Idle;
@@ -88,8 +109,8 @@ void PodJournal::wake() {
   if (!wake_pending_.exchange(true)) wake_.release();  // at most one post outstanding
 }
 
-bool PodJournal::begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first, double time,
-                                  const char* condition) {
+bool PodJournal::begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first,
+                                  const Eigen::Matrix<double, 6, 6>& cov_anchor_first, double time, const char* condition) {
   if (recording_ == Recording::Active) return false;
   int slot = held_;
   held_ = -1;
@@ -104,6 +125,7 @@ bool PodJournal::begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anc
   s.id = next_id_++;  // also when it is later abandoned: an id once handed out is never reused
   s.anchor = anchor;
   s.T_anchor_first = T_anchor_first;
+  s.cov_anchor_first = cov_anchor_first;
   s.start_time = time;
   std::snprintf(s.condition, sizeof s.condition, "%s", condition ? condition : "");
   current_ = slot;
@@ -131,6 +153,7 @@ bool PodJournal::add_node(double time, const Eigen::Isometry3d& T_prev_this, con
   node.landmark_count = n;
   if (s.nodes.empty()) {
     s.T_anchor_first = s.T_anchor_first * T;  // the nodes dropped before it move the anchor link instead
+    s.cov_anchor_first += C;
   } else {
     node.T_prev_this = T;
     node.covariance = C;
@@ -151,7 +174,8 @@ bool PodJournal::last_node(NodeRef& out) const {
   return true;
 }
 
-bool PodJournal::end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume) {
+bool PodJournal::end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume,
+                                const Eigen::Matrix<double, 6, 6>& cov_last_resume) {
   const bool active = recording_ == Recording::Active;
   recording_ = Recording::Idle;
   if (!active) return false;
@@ -165,6 +189,7 @@ bool PodJournal::end_experience(bool resumed, NodeRef resume, const Eigen::Isome
   s.resumed = resumed;
   s.resume = resume;
   s.T_last_resume = s.T_pending * T_last_resume;
+  s.cov_last_resume = s.cov_pending + cov_last_resume;
   ready_.push(current_);  // never full: the ring has a place for every slot
   current_ = -1;
   wake();
@@ -197,6 +222,11 @@ bool PodJournal::add_path_edge(NodeRef from, NodeRef to, double time) {
 PodJournal::Counters PodJournal::counters() const {
   return {experiences_written_.load(), experiences_dropped_.load(), nodes_dropped_.load(),
           path_edges_written_.load(), path_edges_dropped_.load(), write_errors_.load()};
+}
+
+PodJournal::HeapUsage PodJournal::heap_usage() const {
+  if (!heap_) return {0, 0, 0, 0};
+  return {heap_->capacity(), heap_->used(), heap_->high_water(), heap_->failures()};
 }
 
 void PodJournal::last_error(char* out, std::size_t n) const {
@@ -232,6 +262,7 @@ void PodJournal::set_writer_paused(bool paused) {
 void PodJournal::writer_main() {
   // Below the frame loop's priority: SQLite and the flash get the CPU time the frame loop leaves.
   setpriority(PRIO_PROCESS, id_t(::syscall(SYS_gettid)), 10);
+  SqliteHeap::Bind bind(heap_.get());  // SQLite's memory on this thread: the heap allocated at init
   for (;;) {
     if (pause_requested_.load()) {
       parked_.store(true);

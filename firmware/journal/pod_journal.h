@@ -9,6 +9,10 @@
 // false and counts the drop. The writer thread owns the SQLite connection and writes each experience
 // in one transaction and path edges in batches; a failed write (disk full, I/O) is rolled back, counted
 // and reported on stderr (rate-limited), and the frame path only ever sees it in counters()/healthy().
+// The writer allocates nothing either once open: its statements are prepared at open, its BLOBs are
+// encoded into buffers sized then, and SQLite's own memory comes from a fixed heap allocated by the
+// constructor (JournalCapacity::sqlite_heap_bytes, firmware/journal/sqlite_heap.h). A write SQLite
+// cannot fit in it fails like a full disk: rolled back, counted, reported.
 #include <Eigen/Geometry>
 #include <atomic>
 #include <cstddef>
@@ -23,20 +27,26 @@
 #include "core/localise/map_landmark.h"
 #include "firmware/journal/journal_types.h"
 #include "firmware/journal/journal_writer.h"
+#include "firmware/journal/sqlite_heap.h"
 #include "firmware/journal/spsc_ring.h"
 #include "hal/log/status.h"
+#include "mapstore/journal_merge.h"
 
 namespace dub4::journal {
 
 class PodJournal {
  public:
-  explicit PodJournal(const JournalCapacity& capacity);  // every buffer is allocated here (init)
+  explicit PodJournal(const JournalCapacity& capacity);  // every buffer, and SQLite's heap, is allocated here (init)
   ~PodJournal();                                          // close()
   PodJournal(const PodJournal&) = delete;
   PodJournal& operator=(const PodJournal&) = delete;
 
   // Creates the journal (or reopens one recorded against the same map revision, calibration and pod)
   // and starts the writer thread. WAL, synchronous=NORMAL, foreign keys, user_version schema.
+  // With the camera's calibration (the pod's), a new journal records it, so the merge can match the
+  // journal's nodes against the map; calib_hash alone (tests) leaves that out.
+  hal::Status open(const std::string& path, std::uint64_t map_revision, const StereoCalib& calibration,
+                   const std::string& pod_id);
   hal::Status open(const std::string& path, std::uint64_t map_revision, std::uint64_t calib_hash,
                    const std::string& pod_id);
   // Writes everything handed over, stops the writer and closes the file. An experience still being
@@ -48,21 +58,35 @@ class PodJournal {
 
   // ---- frame path ----
   // The robot left the map at `anchor` (a map node); T_anchor_first is the experience's first node in
-  // the anchor's frame; `time` is when it left. False (experience dropped and counted) when every slot
-  // is taken or the journal is not open; false without a count while another experience is open.
-  bool begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first, double time, const char* condition);
+  // the anchor's frame, cov_anchor_first its covariance (the localiser's, in the solver's Delta
+  // coordinates: translation, rotation); `time` is when it left. False (experience dropped and
+  // counted) when every slot is taken or the journal is not open; false without a count while another
+  // experience is open.
+  bool begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first,
+                        const Eigen::Matrix<double, 6, 6>& cov_anchor_first, double time, const char* condition);
   // Appends a node: its pose in the previous node's frame (ignored for the first node) with the
   // odometry covariance, and its landmarks (copied). A node beyond capacity (nodes, landmarks per node
   // or per experience) is dropped and counted, and its motion is folded into the next kept node's
-  // edge (covariances add, first order), so the chain and the resume link stay correct.
+  // edge, or the anchor link for a first node (covariances add, first order), so the chain and the
+  // links stay correct.
   bool add_node(double time, const Eigen::Isometry3d& T_prev_this, const Eigen::Matrix<double, 6, 6>& cov,
                 const MapLandmark* landmarks, std::uint32_t count);
   // The journal node the last kept add_node made in the open experience: what path edges through it
   // name. False when no experience is open or it has no kept node yet; a dropped node has no name.
   bool last_node(NodeRef& out) const;
   // Hands the experience to the writer. resumed: localised again at `resume`, T_last_resume being that
-  // node in the frame of the last node added. False if no experience (or no node) was being recorded.
-  bool end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume);
+  // node in the frame of the last node added, cov_last_resume its covariance (motions folded in from
+  // dropped nodes are added). False if no experience (or no node) was being recorded.
+  bool end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume,
+                      const Eigen::Matrix<double, 6, 6>& cov_last_resume);
+  // Until the pod's recorder passes the links' covariances: they are recorded as unknown
+  // (mapstore::unrecorded_link_covariance). Removed once it does.
+  bool begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first, double time, const char* condition) {
+    return begin_experience(anchor, T_anchor_first, mapstore::unrecorded_link_covariance(), time, condition);
+  }
+  bool end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume) {
+    return end_experience(resumed, resume, T_last_resume, mapstore::unrecorded_link_covariance());
+  }
   void abandon_experience();  // too short to keep: the slot is reused by the next experience
   // The path moved from `from` to `to` (map nodes, or journal nodes last_node() named); queued and
   // written in batches. An edge naming an experience that is then abandoned or fails to be written
@@ -75,6 +99,12 @@ class PodJournal {
         write_errors;
   };
   Counters counters() const;
+  // The writer's SQLite heap (all zero when sqlite_heap_bytes is 0): bytes, in use, most ever in use,
+  // allocations it refused (each a failed write).
+  struct HeapUsage {
+    std::uint64_t capacity, used, high_water, failures;
+  };
+  HeapUsage heap_usage() const;
   bool healthy() const { return healthy_.load(std::memory_order_acquire); }  // false after a failed write until one succeeds
   void last_error(char* out, std::size_t n) const;  // text of the last writer error ("" if none)
   // Blocks until everything handed over before the call is written or dropped. False if not open or paused.
@@ -91,7 +121,10 @@ class PodJournal {
   void write_queued_path_edges();
   void report_failure(const char* what, const char* error);
 
+  hal::Status open(const std::string& path, const JournalIdentity& id);
+
   JournalCapacity cap_;
+  std::unique_ptr<SqliteHeap> heap_;  // before writer_: SQLite frees into it until the writer closes
   std::vector<std::unique_ptr<ExperienceSlot>> slots_;
   SpscRing<int> ready_;  // frame -> writer: ended experiences, in order
   SpscRing<int> free_;   // writer -> frame: written slots

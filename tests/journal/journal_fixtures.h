@@ -54,6 +54,9 @@ inline Eigen::Matrix<double, 6, 6> covariance(double s) {
   return C;
 }
 
+// The covariance the tests give anchor and resume links (the merge must store it as given).
+inline const Eigen::Matrix<double, 6, 6> kLinkCov = covariance(2e-3);
+
 // n landmarks whose every field depends on seed and index; every fifth is at infinity.
 inline std::vector<MapLandmark> landmarks(int n, int seed) {
   std::vector<MapLandmark> v(std::size_t(n > 0 ? n : 0));

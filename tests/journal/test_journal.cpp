@@ -30,6 +30,7 @@ struct PlannedExperience {
   bool resumed;
   NodeRef resume;
   Eigen::Isometry3d T_last_resume;
+  Eigen::Matrix<double, 6, 6> C_anchor_first = covariance(3e-3), C_last_resume = covariance(4e-4);
 };
 
 std::vector<PlannedExperience> plan() {
@@ -37,7 +38,9 @@ std::vector<PlannedExperience> plan() {
   p[0] = {{0, 2}, pose(0.8, 0.3, 0.1), "night", {}, true, {1, 4}, pose(0.6, -0.2, -0.05)};
   for (int k = 0; k < 4; ++k)
     p[0].nodes.push_back({10.0 + k, pose(1.0 + 0.1 * k, 0.02 * k, 0.03 * k), covariance(0.01 * (k + 1)), landmarks(30 + k, k)});
+  p[0].C_anchor_first(2, 5) = p[0].C_anchor_first(5, 2) = 1e-4;  // the pod's covariances, exactly
   p[1] = {{1, 0}, pose(-0.4, 0.1, 0.2), "rain", {}, false, {}, Eigen::Isometry3d::Identity()};
+  p[1].C_anchor_first = covariance(7e-3);
   for (int k = 0; k < 3; ++k)
     p[1].nodes.push_back({50.0 + k, pose(0.9, -0.01 * k, -0.02 * k), covariance(0.02 * (k + 1)), landmarks(12 + 3 * k, 100 + k)});
   return p;
@@ -46,16 +49,16 @@ std::vector<PlannedExperience> plan() {
 // The frame loop: the two planned experiences, an abandoned one between them, and a path.
 void drive(PodJournal& j, const std::vector<PlannedExperience>& plan, std::vector<std::pair<NodeRef, NodeRef>>& path) {
   const auto record = [&](const PlannedExperience& x) {
-    ASSERT_TRUE(j.begin_experience(x.anchor, x.T_anchor_first, x.nodes[0].time, x.condition));
+    ASSERT_TRUE(j.begin_experience(x.anchor, x.T_anchor_first, x.C_anchor_first, x.nodes[0].time, x.condition));
     for (const PlannedNode& n : x.nodes) ASSERT_TRUE(j.add_node(n.time, n.T, n.C, n.lms.data(), std::uint32_t(n.lms.size())));
-    ASSERT_TRUE(j.end_experience(x.resumed, x.resume, x.T_last_resume));
+    ASSERT_TRUE(j.end_experience(x.resumed, x.resume, x.T_last_resume, x.C_last_resume));
   };
   record(plan[0]);
   const auto junk = landmarks(8, 999);
-  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0, 0, 0), 30.0, "too short"));
+  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0, 0, 0), kLinkCov, 30.0, "too short"));
   ASSERT_TRUE(j.add_node(30.0, pose(0, 0, 0), covariance(1), junk.data(), 8));
   j.abandon_experience();
-  EXPECT_FALSE(j.end_experience(true, {0, 0}, pose(0, 0, 0))) << "nothing is open after an abandon";
+  EXPECT_FALSE(j.end_experience(true, {0, 0}, pose(0, 0, 0), kLinkCov)) << "nothing is open after an abandon";
   record(plan[1]);
   for (std::uint32_t s = 0; s + 1 < 6; ++s) path.push_back({{0, s}, {0, s + 1}});
   for (std::uint32_t s = 0; s + 1 < 6; ++s) path.push_back({{1, s}, {1, s + 1}});
@@ -135,12 +138,14 @@ TEST(PodJournal, ExperiencesAndPathEdgesMergeIntoTheHostMapUnderTheirHostIds) {
     ASSERT_NE(anchor, nullptr) << "anchor link of experience " << x;
     EXPECT_EQ(anchor->kind, int(EdgeKind::LoopClosure));
     EXPECT_TRUE(stores(*anchor, p.T_anchor_first));
+    EXPECT_TRUE(stores(*anchor, p.C_anchor_first)) << "the anchor link keeps the pod's covariance";
     const std::int64_t resume_id = host_ids[p.resume.experience][p.resume.sequence];
     const EdgeRow* resume = find_edge(edges, ids.back(), resume_id);
     if (p.resumed) {
       ASSERT_NE(resume, nullptr);
       EXPECT_EQ(resume->kind, int(EdgeKind::LoopClosure));
       EXPECT_TRUE(stores(*resume, p.T_last_resume));
+      EXPECT_TRUE(stores(*resume, p.C_last_resume)) << "the resume link keeps the pod's covariance";
     }
     std::size_t from_last = 0;
     for (const EdgeRow& r : edges) from_last += r.src == ids.back();
@@ -171,9 +176,9 @@ TEST(PodJournal, ReopensItsOwnJournalAndRefusesAnotherMapsOrCamerasOrPods) {
     PodJournal j({});
     ASSERT_TRUE(j.open(path, 5, kCalib, "pod-1").ok);
     uuid = j.uuid();
-    ASSERT_TRUE(j.begin_experience({0, 0}, pose(0, 0, 0), 1.0, "sun"));
+    ASSERT_TRUE(j.begin_experience({0, 0}, pose(0, 0, 0), kLinkCov, 1.0, "sun"));
     ASSERT_TRUE(j.add_node(1.0, pose(0, 0, 0), covariance(1), lms.data(), 4));
-    ASSERT_TRUE(j.end_experience(false, {}, pose(0, 0, 0)));
+    ASSERT_TRUE(j.end_experience(false, {}, pose(0, 0, 0), kLinkCov));
   }
   PodJournal j({});
   const hal::Status again = j.open(path, 5, kCalib, "pod-1");
@@ -203,7 +208,7 @@ namespace {
 std::vector<NodeRef> stretch(PodJournal& j, NodeRef map_from, NodeRef map_to, int nodes, double t0) {
   const auto lms = landmarks(6, int(t0));
   std::vector<NodeRef> kept;
-  EXPECT_TRUE(j.begin_experience({0, 1}, pose(0.5, 0, 0), t0, "dusk"));
+  EXPECT_TRUE(j.begin_experience({0, 1}, pose(0.5, 0, 0), kLinkCov, t0, "dusk"));
   NodeRef n;
   EXPECT_FALSE(j.last_node(n)) << "no node kept yet";
   for (int k = 0; k < nodes; ++k) {
@@ -211,7 +216,7 @@ std::vector<NodeRef> stretch(PodJournal& j, NodeRef map_from, NodeRef map_to, in
     EXPECT_TRUE(j.last_node(n));
     kept.push_back(n);
   }
-  EXPECT_TRUE(j.end_experience(true, map_to, pose(0.2, 0, 0)));
+  EXPECT_TRUE(j.end_experience(true, map_to, pose(0.2, 0, 0), kLinkCov));
   EXPECT_FALSE(j.last_node(n)) << "nothing open after the end";
   NodeRef at = map_from;
   for (const NodeRef& k : kept) EXPECT_TRUE(j.add_path_edge(std::exchange(at, k), k, t0 + double(&k - kept.data())));

@@ -25,7 +25,7 @@ TEST(PodJournalCapacity, ExhaustedCapacityReturnsFalseAndCountsTheDrop) {
   const Eigen::Isometry3d T_resume = pose(0.4, 0.05, 0.01);
 
   // A: a landmark-heavy middle node is dropped (per node), the fourth node too (nodes full).
-  ASSERT_TRUE(j.begin_experience({0, 0}, pose(0.2, 0, 0), 1.0, "a"));
+  ASSERT_TRUE(j.begin_experience({0, 0}, pose(0.2, 0, 0), kLinkCov, 1.0, "a"));
   EXPECT_TRUE(j.add_node(1.0, pose(9, 9, 9), covariance(9), ten.data(), 5));
   EXPECT_FALSE(j.add_node(1.1, T1, covariance(0.01), eleven.data(), 11));
   EXPECT_TRUE(j.add_node(1.2, T2, covariance(0.02), ten.data(), 10));
@@ -35,21 +35,21 @@ TEST(PodJournalCapacity, ExhaustedCapacityReturnsFalseAndCountsTheDrop) {
   journal::NodeRef last;
   ASSERT_TRUE(j.last_node(last));
   EXPECT_EQ(last, journal::journal_node(last.experience, 2)) << "dropped nodes take no sequence: path edges never name them";
-  ASSERT_TRUE(j.end_experience(true, {1, 3}, T_resume));
+  ASSERT_TRUE(j.end_experience(true, {1, 3}, T_resume, kLinkCov));
 
   // B: the landmark arena (25) runs out at the third node.
-  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0.2, 0, 0), 2.0, "b"));
+  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0.2, 0, 0), kLinkCov, 2.0, "b"));
   EXPECT_TRUE(j.add_node(2.0, T1, covariance(0.01), ten.data(), 10));
   EXPECT_TRUE(j.add_node(2.1, T1, covariance(0.01), ten.data(), 10));
   EXPECT_FALSE(j.add_node(2.2, T1, covariance(0.01), ten.data(), 10));
   EXPECT_EQ(j.counters().nodes_dropped, 3u);
-  ASSERT_TRUE(j.end_experience(false, {}, T_resume));
+  ASSERT_TRUE(j.end_experience(false, {}, T_resume, kLinkCov));
 
   // C: both slots wait for the paused writer.
-  EXPECT_FALSE(j.begin_experience({0, 2}, pose(0, 0, 0), 3.0, "c"));
+  EXPECT_FALSE(j.begin_experience({0, 2}, pose(0, 0, 0), kLinkCov, 3.0, "c"));
   EXPECT_FALSE(j.add_node(3.0, T1, covariance(0.01), ten.data(), 1)) << "a dropped experience takes no nodes";
   EXPECT_FALSE(j.last_node(last)) << "nor names any";
-  EXPECT_FALSE(j.end_experience(false, {}, T_resume));
+  EXPECT_FALSE(j.end_experience(false, {}, T_resume, kLinkCov));
   auto c = j.counters();
   EXPECT_EQ(c.experiences_dropped, 1u);
   EXPECT_EQ(c.nodes_dropped, 3u) << "nodes of a dropped experience are not counted again";
@@ -63,7 +63,7 @@ TEST(PodJournalCapacity, ExhaustedCapacityReturnsFalseAndCountsTheDrop) {
   c = j.counters();
   EXPECT_EQ(c.experiences_written, 2u);
   EXPECT_EQ(c.path_edges_written, 4u);
-  EXPECT_TRUE(j.begin_experience({0, 2}, pose(0, 0, 0), 3.0, "c")) << "slots return once written";
+  EXPECT_TRUE(j.begin_experience({0, 2}, pose(0, 0, 0), kLinkCov, 3.0, "c")) << "slots return once written";
   j.abandon_experience();
   j.close();
 
@@ -86,4 +86,6 @@ TEST(PodJournalCapacity, ExhaustedCapacityReturnsFalseAndCountsTheDrop) {
   const EdgeRow* resume = find_edge(edges, a[2], host_ids[1][3]);
   ASSERT_NE(resume, nullptr);
   EXPECT_TRUE(stores(*resume, Eigen::Isometry3d(T3 * T_resume), 1e-12)) << "resume seen from the last kept node";
+  EXPECT_TRUE(stores(*resume, Eigen::Matrix<double, 6, 6>(covariance(0.03) + kLinkCov), 1e-15))
+      << "the dropped last node's odometry covariance joins the resume link's";
 }

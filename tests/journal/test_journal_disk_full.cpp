@@ -24,10 +24,10 @@ Clock::duration record(journal::PodJournal& j, int nodes, const std::vector<MapL
     EXPECT_TRUE(call());
     slowest = std::max(slowest, Clock::now() - t0);
   };
-  timed([&] { return j.begin_experience({0, 1}, pose(0.3, 0, 0), 5.0, "fog"); });
+  timed([&] { return j.begin_experience({0, 1}, pose(0.3, 0, 0), kLinkCov, 5.0, "fog"); });
   for (int k = 0; k < nodes; ++k)
     timed([&] { return j.add_node(5.0 + k, pose(1, 0, 0), covariance(0.01), lms.data(), std::uint32_t(lms.size())); });
-  timed([&] { return j.end_experience(true, {1, 2}, pose(0.1, 0, 0)); });
+  timed([&] { return j.end_experience(true, {1, 2}, pose(0.1, 0, 0), kLinkCov); });
   if (path_edge) timed([&] { return j.add_path_edge({0, 1}, {0, 2}, 6.0); });
   return slowest;
 }
@@ -96,13 +96,13 @@ TEST(PodJournalDiskFull, PathEdgesThroughAnExperienceTheDiskRefusedAreSkippedAnd
   journal::PodJournal j(cap);
   ASSERT_TRUE(j.open(path, 2, kCalib, "pod-full").ok);
   ASSERT_TRUE(j.add_path_edge({0, 0}, {0, 1}, 1.0));
-  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0.3, 0, 0), 2.0, "fog"));
+  ASSERT_TRUE(j.begin_experience({0, 1}, pose(0.3, 0, 0), kLinkCov, 2.0, "fog"));
   std::vector<journal::NodeRef> nodes;
   for (int k = 0; k < 20; ++k) {
     ASSERT_TRUE(j.add_node(2.0 + k, pose(1, 0, 0), covariance(0.01), big.data(), std::uint32_t(big.size())));
     ASSERT_TRUE(j.last_node(nodes.emplace_back()));
   }
-  ASSERT_TRUE(j.end_experience(true, {1, 2}, pose(0.1, 0, 0)));
+  ASSERT_TRUE(j.end_experience(true, {1, 2}, pose(0.1, 0, 0), kLinkCov));
   journal::NodeRef at{0, 1};
   for (const journal::NodeRef& n : nodes) ASSERT_TRUE(j.add_path_edge(std::exchange(at, n), n, 3.0));
   ASSERT_TRUE(j.add_path_edge(at, {1, 2}, 30.0));

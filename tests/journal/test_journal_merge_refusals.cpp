@@ -20,9 +20,9 @@ std::string write_journal(const std::string& name, NodeRef anchor = {0, 1}, std:
   EXPECT_TRUE(j.open(path, revision, kCalib, "pod-3").ok);
   const auto lms = landmarks(20, 5);
   for (int x = 0; x < 2; ++x) {
-    EXPECT_TRUE(j.begin_experience(anchor, pose(0.5, 0, 0), 1.0 + x, "dusk"));
+    EXPECT_TRUE(j.begin_experience(anchor, pose(0.5, 0, 0), kLinkCov, 1.0 + x, "dusk"));
     for (int k = 0; k < 3; ++k) EXPECT_TRUE(j.add_node(1.0 + x + 0.1 * k, pose(1, 0, 0), covariance(0.01), lms.data(), 20));
-    EXPECT_TRUE(j.end_experience(x == 1, {1, 3}, pose(0.2, 0, 0)));
+    EXPECT_TRUE(j.end_experience(x == 1, {1, 3}, pose(0.2, 0, 0), kLinkCov));
   }
   for (std::uint32_t s = 0; s < 3; ++s) EXPECT_TRUE(j.add_path_edge({0, s}, {0, s + 1}, 10.0 + s));
   return path;
@@ -151,14 +151,27 @@ TEST(JournalMerge, AnInterruptedMergeIsCompletedWithoutDuplicates) {
 
 // Schema version 1 (path edges name map nodes only, no kind columns) is still merged; a newer schema
 // is refused by name, and the pod does not append to a version-1 journal.
-TEST(JournalMerge, AVersionOneJournalStillMergesAndANewerOneIsRefused) {
-  const std::string host = scratch("v1_host"), j = write_journal("v1"), future = write_journal("v3");
+// Versions 1 and 2 recorded no covariance on anchor and resume links: they merge with the documented
+// conservative default (mapstore::unrecorded_link_covariance), never the tight 1e-4 I of old.
+TEST(JournalMerge, OlderVersionsStillMergeAndANewerOneIsRefused) {
+  const std::string host = scratch("v1_host"), j = write_journal("v1"), j2 = write_journal("v2"),
+                    future = write_journal("v4");
   const auto ids = make_host(host);
-  // The version-1 path_edges table, exactly as that schema made it.
-  ASSERT_TRUE(exec(j, "CREATE TABLE v1 (id INTEGER PRIMARY KEY, src_experience INTEGER NOT NULL, src_sequence INTEGER NOT "
-                      "NULL, dst_experience INTEGER NOT NULL, dst_sequence INTEGER NOT NULL, timestamp REAL NOT NULL);"
-                      "INSERT INTO v1 SELECT id, src_experience, src_sequence, dst_experience, dst_sequence, timestamp "
-                      "FROM path_edges; DROP TABLE path_edges; ALTER TABLE v1 RENAME TO path_edges; PRAGMA user_version = 1"));
+  // The version-2 links table, exactly as that schema made it (no covariance).
+  const char* v2_links =
+      "CREATE TABLE v2 (experience INTEGER NOT NULL REFERENCES experiences(id) ON DELETE CASCADE, kind TEXT NOT NULL "
+      "CHECK (kind IN ('anchor', 'resume')), map_experience INTEGER NOT NULL, map_sequence INTEGER NOT NULL, transform "
+      "BLOB NOT NULL CHECK (length(transform) = 96), PRIMARY KEY (experience, kind));"
+      "INSERT INTO v2 SELECT experience, kind, map_experience, map_sequence, transform FROM links; DROP TABLE links;"
+      "ALTER TABLE v2 RENAME TO links;";
+  ASSERT_TRUE(exec(j2, (std::string(v2_links) + "PRAGMA user_version = 2").c_str()));
+  // Version 1: the same links, and path_edges without node kinds.
+  ASSERT_TRUE(exec(j, (std::string(v2_links) +
+                       "CREATE TABLE v1 (id INTEGER PRIMARY KEY, src_experience INTEGER NOT NULL, src_sequence INTEGER NOT "
+                       "NULL, dst_experience INTEGER NOT NULL, dst_sequence INTEGER NOT NULL, timestamp REAL NOT NULL);"
+                       "INSERT INTO v1 SELECT id, src_experience, src_sequence, dst_experience, dst_sequence, timestamp "
+                       "FROM path_edges; DROP TABLE path_edges; ALTER TABLE v1 RENAME TO path_edges; PRAGMA user_version = 1")
+                          .c_str()));
   journal::PodJournal pod({});
   const hal::Status append = pod.open(j, 2, kCalib, "pod-3");
   EXPECT_FALSE(append.ok);
@@ -168,20 +181,36 @@ TEST(JournalMerge, AVersionOneJournalStillMergesAndANewerOneIsRefused) {
   ASSERT_TRUE(rep.ok()) << rep.message;
   EXPECT_EQ(rep.experiences, 2);
   EXPECT_EQ(rep.path_edges, 3);
-  mapstore::MapDb db;
-  ASSERT_TRUE(db.open(host, false).ok);
-  std::vector<mapstore::PathEdgeInfo> pe;
-  ASSERT_TRUE(db.path_edges(pe).ok);
-  ASSERT_EQ(pe.size(), 3u);
-  for (std::size_t s = 0; s < 3; ++s) {
-    EXPECT_EQ(pe[s].src, ids[0][s]);
-    EXPECT_EQ(pe[s].dst, ids[0][s + 1]);
+  {
+    mapstore::MapDb db;
+    ASSERT_TRUE(db.open(host, false).ok);
+    std::vector<mapstore::PathEdgeInfo> pe;
+    ASSERT_TRUE(db.path_edges(pe).ok);
+    ASSERT_EQ(pe.size(), 3u);
+    for (std::size_t s = 0; s < 3; ++s) {
+      EXPECT_EQ(pe[s].src, ids[0][s]);
+      EXPECT_EQ(pe[s].dst, ids[0][s + 1]);
+    }
   }
-  ASSERT_TRUE(exec(future, "PRAGMA user_version = 3"));
+  const auto rep2 = merge(host, j2);
+  ASSERT_TRUE(rep2.ok()) << rep2.message;
+  EXPECT_EQ(rep2.experiences, 2);
+  int links = 0;
+  for (const EdgeRow& e : host_edges(host))
+    if (e.kind == int(EdgeKind::LoopClosure)) {
+      ++links;
+      EXPECT_TRUE(stores(e, mapstore::unrecorded_link_covariance())) << "edge " << e.src << " -> " << e.dst;
+    }
+  EXPECT_EQ(links, 2 * (2 + 1)) << "two journals, each two anchors and one resume";
+  const Eigen::Matrix<double, 6, 6> C = mapstore::unrecorded_link_covariance();
+  EXPECT_NEAR(std::sqrt(C(0, 0)), 0.25, 1e-12);
+  EXPECT_NEAR(std::sqrt(C(5, 5)) * 180 / M_PI, 1.0, 1e-12);
+
+  ASSERT_TRUE(exec(future, "PRAGMA user_version = 4"));
   const HostCounts before = counts(host);
   const auto newer = merge(host, future);
   EXPECT_EQ(newer.error, mapstore::MergeError::Version);
-  EXPECT_NE(newer.message.find("version 3"), std::string::npos) << newer.message;
+  EXPECT_NE(newer.message.find("version 4"), std::string::npos) << newer.message;
   EXPECT_EQ(counts(host), before);
 }
 

@@ -27,10 +27,10 @@ std::string journal_of_one_experience(const std::string& name) {
   journal::PodJournal j({});
   EXPECT_TRUE(j.open(path, 2, kCalib, "pod-cli").ok);
   const auto lms = landmarks(7, 2);
-  EXPECT_TRUE(j.begin_experience({0, 3}, pose(0.5, 0, 0), 1.0, "hail"));
+  EXPECT_TRUE(j.begin_experience({0, 3}, pose(0.5, 0, 0), kLinkCov, 1.0, "hail"));
   EXPECT_TRUE(j.add_node(1.0, pose(0, 0, 0), covariance(0.01), lms.data(), 7));
   EXPECT_TRUE(j.add_node(1.5, pose(1, 0, 0), covariance(0.01), lms.data(), 7));
-  EXPECT_TRUE(j.end_experience(true, {1, 1}, pose(0.3, 0, 0)));
+  EXPECT_TRUE(j.end_experience(true, {1, 1}, pose(0.3, 0, 0), kLinkCov));
   EXPECT_TRUE(j.add_path_edge({0, 2}, {0, 3}, 0.9));
   return path;
 }
@@ -64,7 +64,7 @@ TEST(MergeCommand, RefusesForeignFilesOtherCamerasAndBadArguments) {
   EXPECT_NE(out.find("calibration mismatch"), std::string::npos) << out;
   EXPECT_EQ(counts(other).experiences, 2u);
   EXPECT_EQ(run("merge " + j, out), 2) << "no --map";
-  EXPECT_NE(out.find("usage"), std::string::npos) << out;
+  EXPECT_NE(out.find("--map"), std::string::npos) << out;
   EXPECT_EQ(run("merge " + j + " " + j + " --map " + host, out), 2) << "two journals";
   EXPECT_EQ(run("merge " + j + " --map " + scratch("cli_nomap"), out), 1) << "a map that does not exist";
   EXPECT_EQ(counts(host).experiences, 2u);
