@@ -9,7 +9,7 @@ function(dub4_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp)
+dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp core/test_lossless_codec.cpp)
 target_link_libraries(test_core PRIVATE dub4_core)
 
 dub4_test(test_hal hal/test_stereo_log.cpp hal/test_log_writer.cpp hal/test_kitti_import.cpp)
