@@ -4,6 +4,7 @@ add_library(dub4_hal
   log/calib_io.cpp
   log/text_io.cpp
   log/pnm_io.cpp
+  log/compressed_frame.cpp
   log/stereo_log_reader.cpp
   log/stereo_log_writer.cpp
 )

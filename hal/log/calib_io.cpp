@@ -209,6 +209,9 @@ Status parse_meta(const std::string& path, const cv::FileStorage& fs, LogMeta& o
     return fail("route, source and params_hash must be strings");
   if (!read_numbers(fs["lateral_s"], m.lateral_s) || !read_numbers(fs["lateral_offset"], m.lateral_offset))
     return fail("lateral_s and lateral_offset must be sequences of numbers");
+  m.log_format = 1;  // logs from before the key
+  if (!fs["log_format"].empty() && (!read_int(fs["log_format"], m.log_format) || m.log_format < 1))
+    return fail("log_format must be a positive integer");
   if (const char* problem = validate_meta(m)) return fail(problem);
   out = std::move(m);
   return Status::success();
@@ -315,6 +318,7 @@ Status write_meta(const std::string& path, const LogMeta& m) {
     cv::write(fs, "params_hash", m.params_hash);
     write_numbers(fs, "lateral_s", m.lateral_s);
     write_numbers(fs, "lateral_offset", m.lateral_offset);
+    cv::write(fs, "log_format", m.log_format);
     return write_yaml(path, fs);
   });
 }

@@ -1,8 +1,10 @@
 #pragma once
 // The stereo log on disk (docs/LOG_FORMAT.md):
 //   DIR/calib.yml  DIR/meta.yml  DIR/times.txt  [DIR/groundtruth.txt]
-//   DIR/left/NNNNNN.ppm|pgm|png  DIR/right/NNNNNN.ppm|pgm|png
-// Reading fills caller-owned, preallocated buffers; every error names the file and what is wrong.
+//   DIR/left/NNNNNN.d4i|ppm|pgm|png  DIR/right/NNNNNN.d4i|ppm|pgm|png
+// Log format 2 writes losslessly compressed .d4i frames (hal/log/compressed_frame.h); format 1 logs
+// (PPM/PGM, or PNG on host tools) still read. Reading fills caller-owned, preallocated buffers;
+// every error names the file and what is wrong.
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
@@ -13,9 +15,14 @@
 #include "core/camera/rectification.h"
 #include "core/camera/stereo_calib.h"
 #include "core/image/image_view.h"
+#include "hal/log/compressed_frame.h"
 #include "hal/log/status.h"
 
 namespace dub4::hal {
+
+// meta.yml `log_format`: 1 (absent) = PPM/PGM/PNG frames; 2 = compressed .d4i frames. Readers of
+// format 2 read both; a log of a later format is refused.
+constexpr int kLogFormat = 2;
 
 // What a log says about itself: how it was made. Free text fields are single-line.
 struct LogMeta {
@@ -25,6 +32,7 @@ struct LogMeta {
   std::string route = "";             // route name, e.g. town-loop-1000m, kitti-excerpt
   std::string source = "";            // generator and version, or import source path
   std::string params_hash = "";       // hash of every parameter that produced the log (render cache key)
+  int log_format = kLogFormat;        // set by StereoLogWriter from the frames it writes
   // Lateral offset profile: knots (arc length s metres, offset metres, + = right of lane centre).
   std::vector<double> lateral_s, lateral_offset;
 };
@@ -56,7 +64,8 @@ class StereoLogReader {
   const Eigen::Isometry3d& ground_truth(int i) const { return gt_[i]; }  // T_world_vehicle at frame i
   const std::string& dir() const { return dir_; }
 
-  // Fills left and right (each width x height x channels(), caller-owned). No allocation for PPM/PGM.
+  // Fills left and right (each width x height x channels(), caller-owned). No allocation (PPM/PGM
+  // and .d4i; the decoder's buffers are sized at open). Not for concurrent calls on one reader.
   Status read_frame(int i, ImageU8 left, ImageU8 right) const;
 
  private:
@@ -68,16 +77,24 @@ class StereoLogReader {
   std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> gt_;
   std::vector<std::string> left_paths_, right_paths_;
   const ImageDecoder* png_ = nullptr;
+  mutable std::unique_ptr<CompressedFrameReader> d4i_;  // file buffer and decoder, sized from calib
 };
 
 // Writes a log into DIR.partial and renames it to DIR only on commit(), so a crash or error never
 // leaves a half log under the final name. An existing DIR is replaced only at commit.
 // Any error from open, write_frame or commit aborts the log: DIR.partial is removed, DIR untouched.
+enum class FrameFormat {
+  kCompressed,  // NNNNNN.d4i, lossless (log format 2): the default
+  kPnm,         // NNNNNN.ppm / .pgm (log format 1), for tests of old logs and tools that want raw files
+};
+
 class StereoLogWriter {
  public:
   ~StereoLogWriter();  // removes DIR.partial if not committed
-  Status open(const std::string& dir, const StereoCalib& calib, const LogMeta& meta);
-  // Images are width x height, 1 channel (written PGM) or 3 (written PPM). T_world_vehicle optional.
+  // meta.log_format is set from `format`.
+  Status open(const std::string& dir, const StereoCalib& calib, const LogMeta& meta,
+              FrameFormat format = FrameFormat::kCompressed);
+  // Images are width x height, 1 channel or 3. T_world_vehicle optional.
   Status write_frame(double time, ConstImageU8 left, ConstImageU8 right,
                      const Eigen::Isometry3d* T_world_vehicle = nullptr);
   Status commit();
@@ -89,6 +106,9 @@ class StereoLogWriter {
   LogMeta meta_;
   int frames_ = 0;
   int channels_ = 0;  // of the first frame; every frame must match
+  FrameFormat format_ = FrameFormat::kCompressed;
+  lossless::Encoder encoder_;
+  std::vector<std::uint8_t> encoded_;
   bool open_ = false, any_gt_ = false, all_gt_ = true;
   std::vector<double> times_;
   std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> gt_;
@@ -103,7 +123,7 @@ const char* validate_log_calib(const StereoCalib& calib);
 // times.txt: one time in seconds per line, strictly increasing. Errors name file:line.
 Status read_times(const std::string& path, std::vector<double>& out);
 
-// The frame files of one camera directory: every visible entry is NNNNNN.ppm, .pgm or .png, numbered
+// The frame files of one camera directory: every visible entry is NNNNNN.d4i, .ppm, .pgm or .png, numbered
 // contiguously from 000000; `out` holds their paths in frame order. PNG is an error without `png`.
 Status list_frame_files(const std::string& dir, const ImageDecoder* png, std::vector<std::string>& out);
 

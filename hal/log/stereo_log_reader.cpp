@@ -12,11 +12,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Frame files are NNNNNN.ppm, .pgm or .png; returns the frame index, or -1 for any other name.
+// Frame files are NNNNNN.d4i, .ppm, .pgm or .png; returns the frame index, or -1 for any other name.
 int frame_index(const std::string& name) {
   if (name.size() != 10 || name[6] != '.') return -1;
   const std::string ext = name.substr(7);
-  if (ext != "ppm" && ext != "pgm" && ext != "png") return -1;
+  if (ext != kCompressedFrameExtension && ext != "ppm" && ext != "pgm" && ext != "png") return -1;
   int index = 0;
   for (int i = 0; i < 6; ++i) {
     if (name[i] < '0' || name[i] > '9') return -1;
@@ -62,10 +62,15 @@ Status check_shape(const std::string& path, int width, int height, int channels,
 }
 
 // Checks the header against calib (and `expected_channels` unless 0), reporting the file's channels;
-// then, if `out` is given, decodes into it (no allocation for PPM/PGM).
-Status read_image(const std::string& path, const ImageDecoder* png, const StereoCalib& calib, int expected_channels,
-                  int& channels, const ImageU8* out) {
+// then, if `out` is given, decodes into it (no allocation for PPM/PGM and .d4i).
+Status read_image(const std::string& path, const ImageDecoder* png, CompressedFrameReader& d4i,
+                  const StereoCalib& calib, int expected_channels, int& channels, const ImageU8* out) {
   int width = 0, height = 0;
+  if (path.ends_with(kCompressedFrameExtension)) {
+    Status s = d4i.probe(path, width, height, channels);
+    if (s) s = check_shape(path, width, height, channels, calib, expected_channels);
+    return s && out ? d4i.read(path, *out) : s;
+  }
   if (png && png->handles(path)) {
     Status s = png->probe(path, width, height, channels);
     if (s) s = check_shape(path, width, height, channels, calib, expected_channels);
@@ -91,7 +96,7 @@ Status list_frame_files(const std::string& dir, const ImageDecoder* png, std::ve
     if (name.starts_with(".")) continue;
     const int index = frame_index(name);
     if (index < 0 || !entry.is_regular_file())
-      return Status::error("%s: not a frame file (NNNNNN.ppm, .pgm or .png)", entry.path().c_str());
+      return Status::error("%s: not a frame file (NNNNNN.d4i, .ppm, .pgm or .png)", entry.path().c_str());
     if (name.ends_with(".png") && !png)
       return Status::error("%s: PNG frame, but this build reads PPM/PGM only", entry.path().c_str());
     frames.emplace_back(index, entry.path().string());
@@ -137,15 +142,20 @@ Status StereoLogReader::open(const std::string& dir, StereoLogReader& out, const
                          r.right_paths_.size(), r.times_.size());
   const fs::path gt_path = root / "groundtruth.txt";
   if (fs::exists(gt_path) && !(s = read_groundtruth(gt_path.string(), r.times_, r.gt_))) return s;
+  if (r.meta_.log_format > kLogFormat)
+    return Status::error("%s: log_format %d is newer than this build reads (%d)", (root / "meta.yml").c_str(),
+                         r.meta_.log_format, kLogFormat);
+  r.d4i_ = std::make_unique<CompressedFrameReader>(r.calib_.width, r.calib_.height);
   // The first pair stands for the log: later frames are checked as they are read.
   int right_channels = 0;
-  if (!(s = read_image(r.left_paths_[0], png, r.calib_, 0, r.channels_, nullptr))) return s;
-  if (!(s = read_image(r.right_paths_[0], png, r.calib_, r.channels_, right_channels, nullptr))) return s;
+  if (!(s = read_image(r.left_paths_[0], png, *r.d4i_, r.calib_, 0, r.channels_, nullptr))) return s;
+  if (!(s = read_image(r.right_paths_[0], png, *r.d4i_, r.calib_, r.channels_, right_channels, nullptr))) return s;
   out = std::move(r);
   return Status::success();
 }
 
-// No allocation on this path for PPM/PGM: paths are prebuilt and PnmFile reads into the buffers directly.
+// No allocation on this path for PPM/PGM and .d4i: paths are prebuilt, PnmFile reads into the buffers
+// directly, and the compressed-frame reader's buffer and decoder were sized at open.
 Status StereoLogReader::read_frame(int i, ImageU8 left, ImageU8 right) const {
   if (i < 0 || i >= frame_count())
     return Status::error("%s: frame %d out of range [0, %d)", dir_.c_str(), i, frame_count());
@@ -155,7 +165,7 @@ Status StereoLogReader::read_frame(int i, ImageU8 left, ImageU8 right) const {
       return Status::error("%s: buffer is %dx%d, calib says %dx%d", path.c_str(), out->width, out->height,
                            calib_.width, calib_.height);
     int channels = 0;
-    Status s = read_image(path, png_, calib_, out->channels, channels, out);
+    Status s = read_image(path, png_, *d4i_, calib_, out->channels, channels, out);
     if (!s) return s;
   }
   return Status::success();

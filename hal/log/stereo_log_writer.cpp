@@ -60,7 +60,8 @@ void StereoLogWriter::abort() {
   open_ = false;
 }
 
-Status StereoLogWriter::open(const std::string& dir, const StereoCalib& calib, const LogMeta& meta) {
+Status StereoLogWriter::open(const std::string& dir, const StereoCalib& calib, const LogMeta& meta,
+                             FrameFormat format) {
   if (open_) abort();
   std::string d = dir;
   while (d.size() > 1 && d.back() == '/') d.pop_back();
@@ -69,6 +70,8 @@ Status StereoLogWriter::open(const std::string& dir, const StereoCalib& calib, c
   partial_ = d + ".partial";
   calib_ = calib;
   meta_ = meta;
+  format_ = format;
+  meta_.log_format = format == FrameFormat::kCompressed ? kLogFormat : 1;
   frames_ = channels_ = 0;
   any_gt_ = false;
   all_gt_ = true;
@@ -113,9 +116,14 @@ Status StereoLogWriter::write_frame(double time, ConstImageU8 left, ConstImageU8
     return fail(Status::error("%s: frame %d: time %.9f is not after the previous one", dir_.c_str(), frames_, time));
   if (frames_ > 999999) return fail(Status::error("%s: more than 1000000 frames", dir_.c_str()));
   char name[32];
-  std::snprintf(name, sizeof(name), "%06d.%s", frames_, channels == 1 ? "pgm" : "ppm");
-  Status s = write_pnm(partial_ + "/left/" + name, left);
-  if (s) s = write_pnm(partial_ + "/right/" + name, right);
+  const bool compressed = format_ == FrameFormat::kCompressed;
+  std::snprintf(name, sizeof(name), "%06d.%s", frames_,
+                compressed ? kCompressedFrameExtension : channels == 1 ? "pgm" : "ppm");
+  auto write = [&](const std::string& path, ConstImageU8 image) {
+    return compressed ? write_compressed_frame(path, image, encoder_, encoded_) : write_pnm(path, image);
+  };
+  Status s = write(partial_ + "/left/" + name, left);
+  if (s) s = write(partial_ + "/right/" + name, right);
   if (!s) return fail(s);
   channels_ = channels;
   times_.push_back(time);

@@ -118,9 +118,12 @@ inline hal::Status write_test_frames(hal::StereoLogWriter& writer, int frames, i
   return hal::Status::success();
 }
 
-inline void write_test_log(const std::string& dir, int frames, int channels, bool with_gt) {
+// PPM/PGM frames (log format 1) by default: the tests of old logs, and of PNG frames put in their
+// place; pass FrameFormat::kCompressed for the current format.
+inline void write_test_log(const std::string& dir, int frames, int channels, bool with_gt,
+                           hal::FrameFormat format = hal::FrameFormat::kPnm) {
   hal::StereoLogWriter writer;
-  ASSERT_TRUE(writer.open(dir, test_calib(), test_meta()).ok);
+  ASSERT_TRUE(writer.open(dir, test_calib(), test_meta(), format).ok);
   const hal::Status s = write_test_frames(writer, frames, channels, with_gt);
   ASSERT_TRUE(s.ok) << s.message;
   const hal::Status c = writer.commit();

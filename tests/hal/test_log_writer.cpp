@@ -56,8 +56,8 @@ TEST(StereoLogWriter, IoErrorNamesTheFileAndLeavesNothing) {
   hal::StereoLogWriter writer;
   ASSERT_TRUE(writer.open(dir, test_calib(), test_meta()).ok);
   // A directory where the image file must go makes fopen fail, as a read-only or broken disk would.
-  fs::create_directories(dir + ".partial/right/000000.ppm");
-  EXPECT_TRUE(fails_with(write_test_frames(writer, 1, 3, false), {"right/000000.ppm"}));
+  fs::create_directories(dir + ".partial/right/000000.d4i");
+  EXPECT_TRUE(fails_with(write_test_frames(writer, 1, 3, false), {"right/000000.d4i"}));
   EXPECT_FALSE(fs::exists(dir));
   EXPECT_FALSE(fs::exists(dir + ".partial"));
 }
@@ -95,7 +95,7 @@ TEST(StereoLogWriter, AbortedOrFailedWriterKeepsTheOldLog) {
     hal::StereoLogWriter writer;  // destroyed without commit, as when the program is interrupted
     ASSERT_TRUE(writer.open(dir, test_calib(), test_meta()).ok);
     ASSERT_TRUE(write_test_frames(writer, 3, 3, false).ok);
-    EXPECT_TRUE(fs::exists(dir + ".partial/left/000002.ppm"));
+    EXPECT_TRUE(fs::exists(dir + ".partial/left/000002.d4i"));  // the default format
   }
   EXPECT_FALSE(fs::exists(dir + ".partial"));
   EXPECT_EQ(frame_count(dir), 2);
@@ -149,23 +149,27 @@ TEST(Pnm, UnsupportedFilesAreNamed) {
 }
 
 TEST(StereoLogReader, ReadFrameDoesNotAllocate) {
-  TempDir tmp;
-  const std::string dir = tmp.path("log");
-  write_test_log(dir, 2, 3, false);
-  hal::StereoLogReader reader;
-  ASSERT_TRUE(hal::StereoLogReader::open(dir, reader).ok);
-  std::vector<std::uint8_t> left(kWidth * kHeight * 3), right(left.size());
-  const ImageU8 lv = make_view(left.data(), kWidth, kHeight, 3), rv = make_view(right.data(), kWidth, kHeight, 3);
-  const long before = g_allocations.load();
-  const bool ok = reader.read_frame(1, lv, rv).ok;
-  const bool out_of_range_fails = !reader.read_frame(5, lv, rv).ok;
-  const long after = g_allocations.load();
-  EXPECT_TRUE(ok);
-  EXPECT_TRUE(out_of_range_fails);
-  EXPECT_EQ(after, before);
-  // The counter works: a vector allocates.
-  std::vector<int> probe(10);
-  EXPECT_GT(g_allocations.load(), after);
+  for (const hal::FrameFormat format : {hal::FrameFormat::kPnm, hal::FrameFormat::kCompressed}) {
+    TempDir tmp;
+    const std::string dir = tmp.path("log");
+    write_test_log(dir, 2, 3, false, format);
+    hal::StereoLogReader reader;
+    ASSERT_TRUE(hal::StereoLogReader::open(dir, reader).ok);
+    std::vector<std::uint8_t> left(kWidth * kHeight * 3), right(left.size());
+    const ImageU8 lv = make_view(left.data(), kWidth, kHeight, 3), rv = make_view(right.data(), kWidth, kHeight, 3);
+    const long before = g_allocations.load();
+    const bool ok = reader.read_frame(1, lv, rv).ok;
+    const bool out_of_range_fails = !reader.read_frame(5, lv, rv).ok;
+    const long after = g_allocations.load();
+    EXPECT_TRUE(ok);
+    EXPECT_TRUE(out_of_range_fails);
+    EXPECT_EQ(after, before) << (format == hal::FrameFormat::kPnm ? "PPM" : "d4i");
+    EXPECT_EQ(left, test_image(1, 0, 3));
+    EXPECT_EQ(right, test_image(1, 1, 3));
+    // The counter works: a vector allocates.
+    std::vector<int> probe(10);
+    EXPECT_GT(g_allocations.load(), after);
+  }
 }
 
 }  // namespace

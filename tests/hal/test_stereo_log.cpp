@@ -77,7 +77,7 @@ TEST(StereoLog, RoundTripGrayWithoutGroundTruth) {
   const std::string dir = tmp.path("log");
   hal::LogMeta meta;  // defaults: empty strings and profile must survive too
   hal::StereoLogWriter writer;
-  ASSERT_TRUE(writer.open(dir, test_calib(), meta).ok);
+  ASSERT_TRUE(writer.open(dir, test_calib(), meta, hal::FrameFormat::kPnm).ok);  // an old-format log
   ASSERT_TRUE(write_test_frames(writer, 2, 1, false).ok);
   ASSERT_TRUE(writer.commit().ok);
   EXPECT_TRUE(fs::exists(dir + "/right/000001.pgm"));
