@@ -59,3 +59,7 @@ target_link_libraries(bench_bundle PRIVATE dub4_mapstore dub4_warnings)
 # The virtual clock's cost model against this machine's timings (docs/BENCHMARKS.md, "cost model").
 add_executable(bench_frame_costs bench_frame_costs.cpp)
 target_link_libraries(bench_frame_costs PRIVATE dub4_pod dub4_pipeline dub4_hal dub4_core dub4_warnings)
+
+# Loop closures along new experiences merged from pod journals (issue #10 figures).
+add_executable(bench_merge_closures bench_merge_closures.cpp)
+target_link_libraries(bench_merge_closures PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore dub4_warnings)

@@ -82,6 +82,11 @@ target_include_directories(test_localiser PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo
 dub4_test(test_pod pod/test_pod_runtime.cpp pod/test_pod_can_decode.cpp)
 target_link_libraries(test_pod PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore)
 target_include_directories(test_pod PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
+# The pod with its journal on, every thread's allocations counted: its own binary, as alloc_counter.h
+# replaces the process's allocator (and test_pod has its own no-heap test).
+dub4_test(test_pod_journal pod/test_pod_journal_no_alloc.cpp)
+target_link_libraries(test_pod_journal PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore)
+target_include_directories(test_pod_journal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
 # The pod journal and dub4-map merge (the CLI test runs the dub4-map binary).
 dub4_test(test_journal journal/test_journal.cpp journal/test_journal_merge_refusals.cpp

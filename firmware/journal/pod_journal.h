@@ -30,7 +30,6 @@
 #include "firmware/journal/sqlite_heap.h"
 #include "firmware/journal/spsc_ring.h"
 #include "hal/log/status.h"
-#include "mapstore/journal_merge.h"
 
 namespace dub4::journal {
 
@@ -79,14 +78,6 @@ class PodJournal {
   // dropped nodes are added). False if no experience (or no node) was being recorded.
   bool end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume,
                       const Eigen::Matrix<double, 6, 6>& cov_last_resume);
-  // Until the pod's recorder passes the links' covariances: they are recorded as unknown
-  // (mapstore::unrecorded_link_covariance). Removed once it does.
-  bool begin_experience(NodeRef anchor, const Eigen::Isometry3d& T_anchor_first, double time, const char* condition) {
-    return begin_experience(anchor, T_anchor_first, mapstore::unrecorded_link_covariance(), time, condition);
-  }
-  bool end_experience(bool resumed, NodeRef resume, const Eigen::Isometry3d& T_last_resume) {
-    return end_experience(resumed, resume, T_last_resume, mapstore::unrecorded_link_covariance());
-  }
   void abandon_experience();  // too short to keep: the slot is reused by the next experience
   // The path moved from `from` to `to` (map nodes, or journal nodes last_node() named); queued and
   // written in batches. An edge naming an experience that is then abandoned or fails to be written

@@ -29,8 +29,9 @@ void JournalRecorder::frame(double time, const pipeline::FrameOutput& fo, const 
 }
 
 void JournalRecorder::begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anchor_first,
-                            const Eigen::Matrix<double, 6, 6>& /*cov_anchor_first: journal schema 3*/, double time) {
-  recording_ = journal_.begin_experience(ref(anchor), T_anchor_first, time, "");  // false: full, counted there
+                            const Eigen::Matrix<double, 6, 6>& cov_anchor_first, double time) {
+  // false: full, counted there
+  recording_ = journal_.begin_experience(ref(anchor), T_anchor_first, cov_anchor_first, time, "");
   stretch_path_.clear();
   have_tail_ = have_last_;  // the path enters the stretch from the last localised map node
   tail_ = last_;
@@ -51,9 +52,9 @@ void JournalRecorder::add_node(double time, const Eigen::Isometry3d& T_prev_this
 }
 
 void JournalRecorder::end(bool resumed, std::uint32_t resume_node, const Eigen::Isometry3d& T_last_resume,
-                          const Eigen::Matrix<double, 6, 6>& /*cov_last_resume: journal schema 3*/, double length_m) {
-  const bool taken =
-      recording_ && journal_.end_experience(resumed, resumed ? ref(resume_node) : journal::NodeRef{}, T_last_resume);
+                          const Eigen::Matrix<double, 6, 6>& cov_last_resume, double length_m) {
+  const bool taken = recording_ && journal_.end_experience(resumed, resumed ? ref(resume_node) : journal::NodeRef{},
+                                                           T_last_resume, cov_last_resume);
   recording_ = false;
   if (!taken) return;  // every node dropped: the path goes from the last map node to the resume node
   ++handed_over_;

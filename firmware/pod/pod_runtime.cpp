@@ -77,7 +77,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
       journal::JournalCapacity jc = o.journal_capacity;
       jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, o.pipeline.vo.max_features);
       journal_ = std::make_unique<journal::PodJournal>(jc);
-      if (auto st = journal_->open(o.journal, pipe_->bundle().header().map_revision, calib_hash(c), "pod"); !st) {
+      if (auto st = journal_->open(o.journal, pipe_->bundle().header().map_revision, c, "pod"); !st) {
         // No journal: the pod still localises; it just cannot learn on this drive.
         std::fprintf(stderr, "dub4: warning: journal: %s (no new experiences this drive)\n", st.message);
         faults_.fetch_or(can::kFaultJournalError);
