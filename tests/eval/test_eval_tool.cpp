@@ -42,6 +42,12 @@ TEST(EvalTool, PrintsTheHeadlineFiguresAndTheSameJsonTwice) {
   EXPECT_LE(number(a, "p_fail_20m"), 0.01);
   EXPECT_LT(number(a, "rms_lateral_m"), 0.3);
   EXPECT_LT(number(a, "rms_heading_deg"), 1.0);
+  // Global accuracy (§7.4.3): with one experience every node is a reference node, so it equals the
+  // node-local figure to the digit, and no frame lacks a reference.
+  for (const char* key : {"rms_lateral", "rms_longitudinal"})
+    EXPECT_EQ(number(a, std::string(key) + "_global_m"), number(a, std::string(key) + "_m")) << key << " in " << a;
+  EXPECT_EQ(number(a, "rms_heading_global_deg"), number(a, "rms_heading_deg")) << a;
+  EXPECT_EQ(number(a, "frames_without_reference"), 0) << a;
   std::FILE* f = std::fopen((w.dir + "/eval.html").c_str(), "r");
   ASSERT_NE(f, nullptr);
   std::string html(1 << 20, '\0');
@@ -86,4 +92,11 @@ TEST(EvalTool, TheExperiencePolicyGrowsTheMapOnAnUnknownCondition) {
   std::string again;  // the night is now in the map: localising it again needs no new experience
   ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + " --np 2 --nr 2 --json", again), 0);
   EXPECT_LT(number(again, "p_fail_5m"), number(out, "p_fail_5m")) << again;
+  // The new experience joined the graph, so every frame reaches the reference (the first experience)
+  // through it and is scored globally.
+  EXPECT_EQ(number(again, "frames_without_reference"), 0) << again;
+  for (const char* key : {"rms_lateral_global_m", "rms_longitudinal_global_m", "rms_heading_global_deg"}) {
+    EXPECT_EQ(again.find("\"" + std::string(key) + "\": null"), std::string::npos) << key << " in " << again;
+    EXPECT_GE(number(again, key), 0) << key << " missing in " << again;
+  }
 }
