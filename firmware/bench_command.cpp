@@ -33,20 +33,36 @@ double p_fail_20m(const std::vector<PoseRecord>& poses, const hal::StereoLogRead
 
 }  // namespace
 
+cli::Command bench_flags(BenchFlags& f) {
+  return {"dub4 bench",
+          "",
+          "the pod on constrained hardware: N_p in {1, 2} x N_r in {1, 2, 4} with workers pinned to CPUs;\n"
+          "latency percentiles, deadline misses and P(x > 20 m) per setting (docs/POD.md). Run `dub4 demo` first\n"
+          "for the default map and camera log.",
+          {cli::value("--map", "pod.dub4map", "the pod map", f.map),
+           cli::value("--camera", "log:DIR", "the camera log (with ground truth, for P(x > 20 m))", f.camera),
+           cli::value("--rate", "HZ", "camera rate; 0: as fast as the pod runs (every frame keeps the 16 Hz deadline)",
+                      f.rate_hz, 0, 1000),
+           cli::flag("--json", "one JSON object per setting", f.json)},
+          nullptr,
+          0,
+          0};
+}
+
 int bench_command(int argc, char** argv) {
-  bool json = false;
-  std::string map = ".cache/demo/pod.dub4map", camera = "log:.cache/demo/dusk-500m-s4";
-  double rate = 0;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json")) json = true;
-    else if (!std::strcmp(argv[i], "--map") && i + 1 < argc) map = argv[++i];
-    else if (!std::strcmp(argv[i], "--camera") && i + 1 < argc) camera = argv[++i];
-    else if (!std::strcmp(argv[i], "--rate") && i + 1 < argc) rate = std::atof(argv[++i]);
-    else {
-      std::fprintf(stderr, "usage: dub4 bench [--json] [--map pod.dub4map] [--camera log:DIR] [--rate HZ]\n");
-      return 2;
-    }
+  BenchFlags f;
+  const cli::Command c = bench_flags(f);
+  if (cli::wants_help(argc, argv)) {
+    std::printf("%s", cli::help(c).c_str());
+    return 0;
   }
+  if (std::string error; !cli::parse(c, argc, argv, error)) {
+    std::fprintf(stderr, "%s\n(dub4 bench --help lists the options)\n", error.c_str());
+    return 2;
+  }
+  const bool json = f.json;
+  const std::string &map = f.map, &camera = f.camera;
+  const double rate = f.rate_hz;
   hal::StereoLogReader log;
   if (auto st = hal::StereoLogReader::open(camera.substr(camera.find(':') + 1), log); !st || !log.has_ground_truth()) {
     std::fprintf(stderr, "dub4 bench: %s\n", st ? "the camera log has no ground truth" : st.message);

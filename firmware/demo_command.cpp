@@ -14,6 +14,7 @@
 #include <string>
 
 #include "firmware/pod_commands.h"
+#include "tools/common/progress.h"
 
 namespace dub4::pod {
 namespace {
@@ -40,20 +41,39 @@ double json_number(const std::string& json, const std::string& key) {
 
 }  // namespace
 
+cli::Command demo_flags(DemoFlags& f) {
+  return {"dub4 demo",
+          "",
+          "README command 1 after the build: renders the town where not cached, builds a host map from two\n"
+          "conditions, exports the pod map, evaluates a third condition against ground truth, runs the pod on it\n"
+          "with CAN written to a candump log, and prints one screen. Every step shows its progress on stderr.",
+          {cli::value("--length", "M", "metres of the 1 km town to drive", f.length_m, 50, 1000),
+           cli::value("--cache", "DIR", "where the rendered logs, the maps, the report and the CAN log go", f.cache),
+           cli::flag("--json", "print the figures as one JSON object instead of the screen", f.json)},
+          nullptr,
+          0,
+          0};
+}
+
 int demo_command(int argc, char** argv) {
-  bool json = false;
-  double length = 500;
-  std::string cache = ".cache/demo";
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--json")) json = true;
-    else if (!std::strcmp(argv[i], "--length") && i + 1 < argc) length = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--cache") && i + 1 < argc) cache = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: dub4 demo [--json] [--length M] [--cache DIR]\n");
-      return 2;
-    }
+  DemoFlags f;
+  const cli::Command c = demo_flags(f);
+  if (cli::wants_help(argc, argv)) {
+    std::printf("%s", cli::help(c).c_str());
+    return 0;
   }
+  if (std::string error; !cli::parse(c, argc, argv, error)) {
+    std::fprintf(stderr, "%s\n(dub4 demo --help lists the options)\n", error.c_str());
+    return 2;
+  }
+  const bool json = f.json;
+  const double length = f.length_m;
+  const std::string& cache = f.cache;
   const auto t0 = std::chrono::steady_clock::now();
+  const auto step = [&t0](int k, const std::string& what) {
+    std::fprintf(stderr, "demo [%d/5, %.0f s]: %s\n", k, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                 what.c_str());
+  };
   const std::string bin = self_dir(), tools = bin + "/../tools";
   const std::string sim = tools + "/dub4-sim", map = tools + "/dub4-map", eval = tools + "/eval/dub4-eval";
   fs::create_directories(cache);
@@ -61,12 +81,15 @@ int demo_command(int argc, char** argv) {
   struct Traverse { const char* condition; int seed; std::string dir; };
   Traverse t[3] = {{"overcast", 0, ""}, {"sunny-afternoon", 1, ""}, {"dusk", 4, ""}};
   std::string out, renders;
+  const char* user_progress = std::getenv("DUB4_PROGRESS");
+  const std::string render_progress = user_progress && !std::strcmp(user_progress, "off") ? "off" : "lines";
+  step(1, "render " + L + " m of the town in three conditions, in parallel (kept when already in " + cache + ")");
   for (int k = 0; k < 3; ++k) {  // in parallel: the renderer uses one core, the machine has more
     Traverse& x = t[k];
     x.dir = cache + "/" + x.condition + "-" + L + "m-s" + std::to_string(x.seed);
-    std::fprintf(stderr, "demo: render %s (cached when already there)\n", x.dir.c_str());
-    renders += sim + " render --condition " + x.condition + " --length " + L + " --seed " + std::to_string(x.seed) +
-               " --out " + x.dir + " >&2 & p" + std::to_string(k) + "=$!; ";
+    // Three processes share the terminal: each reports in whole lines, named by its log.
+    renders += "DUB4_PROGRESS=" + render_progress + " " + sim + " render --condition " + x.condition + " --length " + L + " --seed " +
+               std::to_string(x.seed) + " --out " + x.dir + " >&2 & p" + std::to_string(k) + "=$!; ";
   }
   // Wait for all three even when one fails, so none is left writing after the demo has given up.
   if (run_capture("sh -c '" + renders + "wait $p0; a=$?; wait $p1; b=$?; wait $p2; c=$?; [ $a$b$c = 000 ]'", out) != 0) {
@@ -76,14 +99,15 @@ int demo_command(int argc, char** argv) {
   const std::string db = cache + "/host.db", bundle = cache + "/pod.dub4map", report = cache + "/report.html",
                     candump = cache + "/pose.candump", poses = cache + "/pod-poses.txt";
   for (const auto& p : {db, db + "-wal", db + "-shm"}) fs::remove(p);
-  std::fprintf(stderr, "demo: build the host map from %s and %s\n", t[0].condition, t[1].condition);
+  step(2, std::string("build the host map from ") + t[0].condition + " and " + t[1].condition + " (VO, nodes, loop closures)");
   if (run_capture(map + " build " + t[0].dir + " " + t[1].dir + " --map " + db + " >&2", out) != 0) return 1;
+  step(3, "export the pod map");
   if (run_capture(map + " export " + db + " --out " + bundle, out) != 0) return 1;
   std::fprintf(stderr, "%s", out.c_str());
-  std::fprintf(stderr, "demo: evaluate %s against ground truth\n", t[2].condition);
+  step(4, std::string("evaluate ") + t[2].condition + " against ground truth (dub4-eval, N_p = 2, N_r = 2)");
   std::string ev;
   if (run_capture(eval + " --map " + db + " --log " + t[2].dir + " --np 2 --nr 2 --json --report " + report, ev) != 0) return 1;
-  std::fprintf(stderr, "demo: run the pod on %s, CAN to %s\n", t[2].condition, candump.c_str());
+  step(5, std::string("run the pod on ") + t[2].condition + ", CAN to " + candump);
   PodOptions o = default_options();
   o.map_path = bundle;
   o.camera = "log:" + t[2].dir;
@@ -92,7 +116,13 @@ int demo_command(int argc, char** argv) {
   o.pose_log = poses;
   o.mlock = false;
   RunSummary s;
-  if (run_pod(o, s) != 0) return 1;
+  {
+    // The pod reports nothing until its run ends: say that it is alive.
+    host::Heartbeat beat(std::string("pod on ") + t[2].condition);
+    const int rc = run_pod(o, s);
+    beat.stop(rc == 0 ? std::to_string(s.report.frames) + " frames" : "failed");
+    if (rc != 0) return 1;
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double p20 = json_number(ev, "p_fail_20m"), lat = json_number(ev, "rms_lateral_m"),
                lon = json_number(ev, "rms_longitudinal_m"), head = json_number(ev, "rms_heading_deg");

@@ -1,9 +1,8 @@
 // dub4: the pod runtime.
-//   dub4 run [--config pod.yml] [--set NAME=VALUE]... --map pod.dub4map --camera log:DIR [--rate 16] [--np N] [--nr N]
-//            --can socketcan:IFACE|candump:FILE|none [--start-node ID] [--loops N] [--linger S]
-//            [--pose-log FILE] [--json]
-//   dub4 demo [--json]   (firmware/demo.cpp)       dub4 bench [--json]   (firmware/bench.cpp)
-#include <cmath>
+//   dub4 run ...     the pod (firmware/pod/run_pod.cpp)
+//   dub4 demo ...    README command 1 after the build (firmware/demo_command.cpp)
+//   dub4 bench ...   the N_p x N_r sweep on constrained hardware (firmware/bench_command.cpp)
+// `dub4 --help` lists every command with its flags; `dub4 COMMAND --help` one command.
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -13,35 +12,39 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: dub4 run [--config pod.yml] [--set NAME=VALUE]... [--print-config]\n"
-    "                --map pod.dub4map --camera log:DIR [--rate HZ] [--np N] [--nr N]\n"
-    "                --can socketcan:IFACE|candump:FILE|none [--journal FILE] [--start-node ID] [--loops N]\n"
-    "                [--linger S] [--pose-log FILE] [--no-mlock] [--json]\n"
-    "       dub4 demo [--json] [--length M] [--cache DIR]\n"
-    "       dub4 bench [--json] [--map pod.dub4map --camera log:DIR]\n";
+std::string full_help() {
+  dub4::pod::RunFlags r;
+  dub4::pod::DemoFlags d;
+  dub4::pod::BenchFlags b;
+  const dub4::cli::Command run = dub4::pod::run_flags(r), demo = dub4::pod::demo_flags(d), bench = dub4::pod::bench_flags(b);
+  return dub4::cli::help("dub4", "The dub4 pod: stereo camera in, pose out on CAN.", {&run, &demo, &bench});
+}
+
+int usage_error(const std::string& what) {
+  std::fprintf(stderr, "%s\n(dub4 --help lists the commands and their options)\n", what.c_str());
+  return 2;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
-    std::printf("%s", kUsage);
-    return argc < 2 ? 2 : 0;
+  const std::string cmd = argc > 1 ? argv[1] : "";
+  if (cmd == "--help" || cmd == "-h") {
+    std::printf("%s", full_help().c_str());
+    return 0;
   }
-  const std::string cmd = argv[1];
-  if (cmd == "demo") return dub4::pod::demo_command(argc - 1, argv + 1);
-  if (cmd == "bench") return dub4::pod::bench_command(argc - 1, argv + 1);
-  if (cmd != "run") {
-    std::fprintf(stderr, "%s", kUsage);
-    return 2;
+  if (cmd == "demo") return dub4::pod::demo_command(argc - 2, argv + 2);
+  if (cmd == "bench") return dub4::pod::bench_command(argc - 2, argv + 2);
+  if (cmd != "run") return usage_error(cmd.empty() ? "dub4: no command" : "dub4: unknown command " + cmd);
+  if (dub4::cli::wants_help(argc - 2, argv + 2)) {
+    dub4::pod::RunFlags r;
+    std::printf("%s", dub4::cli::help(dub4::pod::run_flags(r)).c_str());
+    return 0;
   }
   dub4::pod::PodOptions o;
   bool json = false;
   std::string error;
-  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error)) {
-    std::fprintf(stderr, "dub4: %s\n%s", error.c_str(), kUsage);
-    return 2;
-  }
+  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error)) return usage_error("dub4 run: " + error);
   dub4::pod::RunSummary summary;
   const int rc = dub4::pod::run_pod(o, summary);
   if (rc == 0) dub4::pod::print_run_summary(summary, json);

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Configures and builds dub4.
+# Configures and builds dub4: every target, or only the targets named as arguments
+# (scripts/demo.sh builds just the programs the demo runs).
 #   DUB4_BUILD_DIR  build directory (default: build)
 #   DUB4_BUILD_TYPE CMake build type (default: Release)
 #   DUB4_SANITIZE=1 build with AddressSanitizer + UndefinedBehaviorSanitizer
@@ -19,6 +20,13 @@ cmake -S . -B "$build_dir" \
   -DDUB4_SANITIZE="$sanitize"
 
 jobs="$(nproc)"
-echo "build: compiling with $jobs jobs"
-cmake --build "$build_dir" -j"$jobs"
-echo "build: done ($build_dir)"
+targets=()
+if [[ $# -gt 0 ]]; then
+  targets=(--target "$@")
+  echo "build: compiling $* with $jobs jobs"
+else
+  echo "build: compiling everything (programs and tests) with $jobs jobs"
+fi
+start=$SECONDS
+cmake --build "$build_dir" -j"$jobs" "${targets[@]}"
+echo "build: done ($build_dir, $((SECONDS - start)) s)"

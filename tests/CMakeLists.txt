@@ -1,11 +1,12 @@
 include(GoogleTest)
-# One test binary per area; DUB4_SOURCE_DIR and DUB4_SHARED_DIR tell tests where fixtures are.
+# One test binary per area; DUB4_SOURCE_DIR and DUB4_TEST_DATA_DIR (tests/data, inside the repository)
+# tell tests where fixtures are. No test reads outside the repository.
 function(dub4_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main dub4_warnings)
   target_compile_definitions(${name} PRIVATE
     DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    DUB4_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    DUB4_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
@@ -107,3 +108,16 @@ target_link_libraries(test_eval_tool PRIVATE dub4_host dub4_sim dub4_mapstore)
 target_include_directories(test_eval_tool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/pod)
 target_compile_definitions(test_eval_tool PRIVATE DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>")
 add_dependencies(test_eval_tool dub4-eval)
+
+# The flag tables (firmware/config/cli_flags.h), and every program's --help against its parser and README.
+dub4_test(test_cli tools/test_cli_flags.cpp tools/test_tool_help.cpp)
+target_link_libraries(test_cli PRIVATE dub4_cli)
+target_compile_definitions(test_cli PRIVATE
+  DUB4_SIM_TOOL="$<TARGET_FILE:dub4-sim>" DUB4_IMPORT_TOOL="$<TARGET_FILE:dub4-import>"
+  DUB4_VO_TOOL="$<TARGET_FILE:dub4-vo>" DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>"
+  DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>" DUB4_POD_TOOL="$<TARGET_FILE:dub4>")
+add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4)
+
+# The progress reporter of the host tools (tools/common/progress.h).
+dub4_test(test_progress tools/test_progress.cpp)
+target_link_libraries(test_progress PRIVATE dub4_progress)

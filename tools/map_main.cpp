@@ -6,8 +6,6 @@
 //   verify host.db               schema, foreign keys, landmark checksums; non-zero exit on a fault
 //   merge JOURNAL --map host.db  bring a pod journal's experiences and path memory into the map
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
-#include <unistd.h>
-
 #include <cstdio>
 #include <ctime>
 #include <cstring>
@@ -18,25 +16,70 @@
 #include "mapstore/journal_merge.h"
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
-#include "tools/common/map_builder.h"
+#include "tools/common/build_with_progress.h"
+#include "firmware/config/cli_flags.h"
 #include "tools/common/png_io.h"
+#include "tools/common/progress.h"
 
 namespace {
 
-const char* kUsage =
-    "usage: dub4-map build LOG... --map host.db\n"
-    "       dub4-map export host.db --out pod.dub4map\n"
-    "       dub4-map info host.db|pod.dub4map [--json]\n"
-    "       dub4-map verify host.db|pod.dub4map\n"
-    "       dub4-map merge JOURNAL --map host.db\n";
+namespace cli = dub4::cli;
 
-// A progress bar on a terminal only: logs and pipes get the summary lines alone.
-void progress(const char* what, int done, int total) {
-  if (!isatty(2) || total <= 0) return;
-  const int width = 30, filled = int(double(width) * done / total);
-  std::fprintf(stderr, "\r%-24.24s [%.*s%*s] %3d%% (%d/%d)", what, filled, "##############################",
-               width - filled, "", int(100.0 * done / total), done, total);
-  if (done == total) std::fprintf(stderr, "\n");
+// One table per command: the parser and --help both come from it.
+struct Options {
+  std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
+  std::string map, out;
+  bool json = false;
+};
+
+cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, int max) {
+  c.positionals = what;
+  c.positional = [&o](const std::string& v, std::string&) {
+    o.inputs.push_back(v);
+    return true;
+  };
+  c.min_positionals = min;
+  c.max_positionals = max;
+  return c;
+}
+
+cli::Command build_command(Options& o) {
+  return with_inputs({"dub4-map build", "",
+                      "runs VO over each stereo log and appends it to the map as one experience (one node per metre,\n"
+                      "odometry edges with VO covariances, the nodes' landmarks, loop closures into the map it joins);\n"
+                      "each experience in one transaction",
+                      {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map))},
+                      nullptr, 0, 0},
+                     o, "LOG...", 1, -1);
+}
+
+cli::Command export_command(Options& o) {
+  return with_inputs({"dub4-map export", "",
+                      "writes the pod's compressed map bundle (docs/MAP_BUNDLE.md) from a verified host map",
+                      {cli::required(cli::value("--out", "pod.dub4map", "the bundle to write", o.out))}, nullptr, 0, 0},
+                     o, "host.db", 1, 1);
+}
+
+cli::Command info_command(Options& o) {
+  return with_inputs({"dub4-map info", "", "experiences, nodes, edges, landmarks and bytes of a host map or a bundle",
+                      {cli::flag("--json", "print one JSON object", o.json)}, nullptr, 0, 0},
+                     o, "host.db|pod.dub4map", 1, 1);
+}
+
+cli::Command verify_command(Options& o) {
+  return with_inputs({"dub4-map verify", "",
+                      "checks schema, foreign keys and landmark checksums (host map) or every record (bundle);\n"
+                      "non-zero exit on a fault",
+                      {}, nullptr, 0, 0},
+                     o, "host.db|pod.dub4map", 1, 1);
+}
+
+cli::Command merge_command(Options& o) {
+  return with_inputs({"dub4-map merge", "",
+                      "brings a pod journal's new experiences and path memory into the host map (docs/JOURNAL.md);\n"
+                      "one journal per run, and a journal already merged is refused",
+                      {cli::required(cli::value("--map", "host.db", "the host map to merge into", o.map))}, nullptr, 0, 0},
+                     o, "JOURNAL", 1, 1);
 }
 
 int build(const std::vector<std::string>& logs, const std::string& map_path) {
@@ -48,7 +91,7 @@ int build(const std::vector<std::string>& logs, const std::string& map_path) {
   const dub4::host::PngDecoder png;
   for (const std::string& dir : logs) {
     dub4::host::BuildSummary sum;
-    if (auto r = dub4::host::build_experience(db, dir, &png, progress, sum); !r) {
+    if (auto r = dub4::host::build_experience_with_progress(db, dir, &png, sum); !r) {
       std::fprintf(stderr, "dub4-map: %s (experience not written)\n", r.message.c_str());
       return 1;
     }
@@ -71,7 +114,9 @@ int export_map(const std::string& map_path, const std::string& out) {
   dub4::mapstore::ExportReport rep;
   dub4::mapstore::Result r = db.open(map_path, false);
   if (r) r = db.verify();
-  if (r) r = dub4::mapstore::export_bundle(db, out, rep, [](std::uint32_t d, std::uint32_t t) { progress("export", int(d), int(t)); });
+  dub4::host::ProgressReporter progress("export " + out, "nodes");
+  if (r) r = dub4::mapstore::export_bundle(db, out, rep, [&](std::uint32_t d, std::uint32_t t) { progress.update(long(d), long(t)); });
+  progress.finish(r ? "" : "failed");
   if (!r) {
     std::fprintf(stderr, "dub4-map: %s (%s not written)\n", r.message.c_str(), out.c_str());
     return 1;
@@ -160,7 +205,9 @@ int merge(const std::string& journal, const std::string& map_path) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
+  dub4::host::Heartbeat beat("merge " + journal);  // the merge reports no progress of its own
   const dub4::mapstore::MergeReport rep = dub4::mapstore::merge_journal(db, journal);
+  beat.stop(rep.ok() ? "done" : "failed");
   if (!rep.ok()) {
     std::fprintf(stderr, "dub4-map: merge: %s: %s\n", dub4::mapstore::merge_error_name(rep.error), rep.message.c_str());
     return 1;
@@ -176,70 +223,46 @@ int merge(const std::string& journal, const std::string& map_path) {
   return 0;
 }
 
+int usage_error(const std::string& what) {
+  std::fprintf(stderr, "%s\n(dub4-map --help lists the commands and their options)\n", what.c_str());
+  return 2;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv + 1, argv + argc);
-  for (const auto& a : args)
-    if (a == "--help" || a == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-  if (args.empty()) {
-    std::fprintf(stderr, "%s", kUsage);
-    return 2;
-  }
-  if (args[0] == "build") {
-    std::vector<std::string> logs;
-    std::string map;
-    for (std::size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--map" && i + 1 < args.size()) map = args[++i];
-      else logs.push_back(args[i]);
-    }
-    if (map.empty() || logs.empty()) {
-      std::fprintf(stderr, "dub4-map: build needs LOG... and --map FILE\n%s", kUsage);
-      return 2;
-    }
-    return build(logs, map);
-  }
-  if (args[0] == "info" && args.size() >= 2) return info(args[1], args.size() > 2 && args[2] == "--json");
-  if (args[0] == "export") {
-    std::string map, out;
-    for (std::size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--out" && i + 1 < args.size()) out = args[++i];
-      else map = args[i];
-    }
-    if (map.empty() || out.empty()) {
-      std::fprintf(stderr, "dub4-map: export needs host.db and --out FILE\n%s", kUsage);
-      return 2;
-    }
-    return export_map(map, out);
-  }
-  if (args[0] == "merge") {
-    std::vector<std::string> journals;
-    std::string map;
-    for (std::size_t i = 1; i < args.size(); ++i) {
-      if (args[i] == "--map" && i + 1 < args.size()) map = args[++i];
-      else journals.push_back(args[i]);
-    }
-    if (map.empty() || journals.size() != 1) {  // one journal per run: each is its own merge record
-      std::fprintf(stderr, "dub4-map: merge needs one JOURNAL and --map FILE\n%s", kUsage);
-      return 2;
-    }
-    return merge(journals[0], map);
-  }
-  if (args[0] == "verify" && args.size() == 2 && is_bundle(args[1])) return bundle_info(args[1], false, true);
-  if (args[0] == "verify" && args.size() == 2) {
-    dub4::mapstore::MapDb db;
-    dub4::mapstore::Result r = db.open(args[1], false);
-    if (r) r = db.verify();
-    if (!r) {
-      std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
-      return 1;
-    }
-    std::printf("%s: ok\n", args[1].c_str());
+  Options o;
+  const cli::Command commands[] = {build_command(o), export_command(o), info_command(o), verify_command(o),
+                                   merge_command(o)};
+  const std::string name = argc > 1 ? argv[1] : "";
+  if (name == "--help" || name == "-h") {
+    std::vector<const cli::Command*> all;
+    for (const auto& c : commands) all.push_back(&c);
+    std::printf("%s", cli::help("dub4-map", "Builds, exports, inspects and merges into the experience map.", all).c_str());
     return 0;
   }
-  std::fprintf(stderr, "%s", kUsage);
-  return 2;
+  const cli::Command* c = nullptr;
+  for (const auto& k : commands)
+    if (k.name == "dub4-map " + name) c = &k;
+  if (!c) return usage_error(name.empty() ? "dub4-map: no command" : "dub4-map: unknown command " + name);
+  if (cli::wants_help(argc - 2, argv + 2)) {
+    std::printf("%s", cli::help(*c).c_str());
+    return 0;
+  }
+  if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error);
+  if (name == "build") return build(o.inputs, o.map);
+  if (name == "export") return export_map(o.inputs[0], o.out);
+  if (name == "info") return info(o.inputs[0], o.json);
+  if (name == "merge") return merge(o.inputs[0], o.map);
+  const std::string& path = o.inputs[0];  // verify
+  if (is_bundle(path)) return bundle_info(path, false, true);
+  dub4::mapstore::MapDb db;
+  dub4::mapstore::Result r = db.open(path, false);
+  if (r) r = db.verify();
+  if (!r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
+  std::printf("%s: ok\n", path.c_str());
+  return 0;
 }

@@ -1,85 +1,95 @@
 // dub4-sim: the synthetic stereo town. Renders logs of traverses under named conditions.
-#include <unistd.h>
-
+#include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
+#include <filesystem>
 #include <string>
 
+#include "firmware/config/cli_flags.h"
+#include "tools/common/progress.h"
 #include "tools/sim/conditions.h"
 #include "tools/sim/contact_sheet.h"
 #include "tools/sim/render_log.h"
 
 namespace {
 
-const char* kUsage =
-    "usage: dub4-sim <command> [options]\n"
-    "\n"
-    "commands:\n"
-    "  conditions                      list the condition presets\n"
-    "  render --condition NAME --length METRES --seed N --out DIR\n"
-    "         [--world N] [--loop-length METRES] [--changes N] [--quiet]\n"
-    "                                  render one traverse of the first METRES of the route as a\n"
-    "                                  stereo log; a log already in DIR with the same parameters is\n"
-    "                                  kept (cache). --seed varies only the traverse (offsets, speed,\n"
-    "                                  vibration, noise); --world the town; --changes N a day's\n"
-    "                                  structural changes (road works, buildings, parked cars).\n"
-    "  contact-sheet --out FILE.png [--world N] [--places K]\n"
-    "                                  the same K places under every condition, side by side\n"
-    "\n"
-    "defaults: --length 1000 --seed 0 --world 0 --loop-length 1000 --changes 0\n";
+namespace cli = dub4::cli;
 
-bool parse_u64(const char* s, std::uint64_t& out) {
-  char* end = nullptr;
-  out = std::strtoull(s, &end, 10);
-  return end && *end == 0 && *s != '-';
-}
-bool parse_double(const char* s, double& out) {
-  char* end = nullptr;
-  out = std::strtod(s, &end);
-  return end && *end == 0;
+const char* kProgram = "dub4-sim";
+const char* kSummary = "The synthetic stereo town: renders logs of traverses under named weather/lighting conditions.";
+
+cli::Command conditions_command() {
+  return {"dub4-sim conditions", "", "lists the condition presets (name and description)", {}, nullptr, 0, 0};
 }
 
-int usage_error(const char* what) {
-  std::fprintf(stderr, "dub4-sim: %s\n\n%s", what, kUsage);
+// The tables bind the request the command fills, so the documented defaults are the request's own.
+cli::Command render_command(dub4::sim::RenderRequest& r, bool& quiet) {
+  return {"dub4-sim render",
+          "",
+          "renders one traverse of the first METRES of the route as a stereo log; a log already in DIR with the\n"
+          "same parameters is kept (cache). --seed varies only the traverse (offsets, speed, vibration, noise),\n"
+          "--world the town, --changes a day's structural changes (road works, buildings, parked cars).",
+          {cli::value("--condition", "NAME", "weather/lighting preset (dub4-sim conditions)", r.condition),
+           cli::required(cli::value("--out", "DIR", "the stereo log directory to write", r.out_dir)),
+           cli::value("--length", "METRES", "metres of the route to drive", r.length_m, 1e-3, 100000),
+           cli::value("--seed", "N", "traverse seed: lateral offsets, speed, vibration, sensor noise", r.seed, 0,
+                      UINT64_MAX),
+           cli::value("--world", "N", "town seed: streets, buildings, textures", r.world.world, 0, UINT64_MAX),
+           cli::value("--loop-length", "METRES", "length of the town's loop", r.world.loop_length, 200, 10000),
+           cli::value("--changes", "N", "structural changes applied to the town (0: none)", r.world.changes, 0, 1000000),
+           cli::flag("--quiet", "no progress on stderr", quiet)},
+          nullptr,
+          0,
+          0};
+}
+
+cli::Command contact_sheet_command(std::string& out, dub4::sim::WorldParams& wp, int& places) {
+  return {"dub4-sim contact-sheet",
+          "",
+          "the same K places under every condition, side by side, as one PNG",
+          {cli::required(cli::value("--out", "FILE.png", "the PNG to write", out)),
+           cli::value("--world", "N", "town seed", wp.world, 0, UINT64_MAX),
+           cli::value("--places", "K", "places along the route", places, 1, 12)},
+          nullptr,
+          0,
+          0};
+}
+
+std::string full_help() {
+  dub4::sim::RenderRequest r;
+  bool quiet = false;
+  std::string out;
+  dub4::sim::WorldParams wp;
+  int places = 4;
+  const cli::Command a = conditions_command(), b = render_command(r, quiet), c = contact_sheet_command(out, wp, places);
+  return cli::help(kProgram, kSummary, {&a, &b, &c});
+}
+
+int usage_error(const std::string& what) {
+  std::fprintf(stderr, "%s\n(dub4-sim --help lists the commands and their options)\n", what.c_str());
   return 2;
 }
 
 int cmd_render(int argc, char** argv) {
   dub4::sim::RenderRequest r;
-  bool quiet = false, have_out = false;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--quiet") { quiet = true; continue; }
-    if (!v) return usage_error(("missing value after " + a).c_str());
-    ++i;
-    bool ok = true;
-    if (a == "--condition") r.condition = v;
-    else if (a == "--length") ok = parse_double(v, r.length_m);
-    else if (a == "--seed") ok = parse_u64(v, r.seed);
-    else if (a == "--world") ok = parse_u64(v, r.world.world);
-    else if (a == "--loop-length") ok = parse_double(v, r.world.loop_length);
-    else if (a == "--changes") ok = parse_u64(v, r.world.changes);
-    else if (a == "--out") { r.out_dir = v; have_out = true; }
-    else return usage_error(("unknown option " + a).c_str());
-    if (!ok) return usage_error(("bad value for " + a + ": " + v).c_str());
+  bool quiet = false;
+  const cli::Command c = render_command(r, quiet);
+  if (cli::wants_help(argc, argv)) {
+    std::printf("%s", cli::help(c).c_str());
+    return 0;
   }
-  if (!have_out) return usage_error("render needs --out DIR");
-  const bool tty = !quiet && isatty(2);
+  std::string error;
+  if (!cli::parse(c, argc, argv, error)) return usage_error(error);
+  const std::string dir = std::filesystem::path(r.out_dir).filename().string();
+  dub4::host::ProgressReporter progress("render " + (dir.empty() ? r.condition : dir), "frames", 0,
+                                        quiet ? dub4::host::ProgressStyle::Off : dub4::host::progress_style());
   dub4::sim::RenderResult res;
-  auto progress = [&](int done, int total) {
-    if (!tty || (done % 8 && done != total)) return;
-    const int bar = 40 * done / total;
-    std::fprintf(stderr, "\r[%.*s%*s] %d/%d frames", bar, "########################################", 40 - bar, "",
-                 done, total);
-    if (done == total) std::fprintf(stderr, "\n");
-  };
-  const auto st = dub4::sim::render_log(r, res, progress);
+  const auto st = dub4::sim::render_log(r, res, [&](int done, int total) { progress.update(done, total); });
   if (!st) {
+    progress.finish("failed");
     std::fprintf(stderr, "dub4-sim: %s\n", st.message);
     return 1;
   }
+  progress.finish(res.cached ? "up to date" : "");
   if (res.cached)
     std::printf("%s: up to date (%d frames, %s, seed %llu)\n", r.out_dir.c_str(), res.frames, r.condition.c_str(),
                 (unsigned long long)r.seed);
@@ -93,42 +103,43 @@ int cmd_render(int argc, char** argv) {
 int cmd_contact_sheet(int argc, char** argv) {
   dub4::sim::WorldParams wp;
   std::string out;
-  std::uint64_t places = 4;
-  for (int i = 0; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    bool ok = true;
-    if (a == "--out") out = argv[i + 1];
-    else if (a == "--world") ok = parse_u64(argv[i + 1], wp.world);
-    else if (a == "--places") ok = parse_u64(argv[i + 1], places) && places >= 1 && places <= 12;
-    else return usage_error(("unknown option " + a).c_str());
-    if (!ok) return usage_error(("bad value for " + a).c_str());
+  int places = 4;
+  const cli::Command c = contact_sheet_command(out, wp, places);
+  if (cli::wants_help(argc, argv)) {
+    std::printf("%s", cli::help(c).c_str());
+    return 0;
   }
-  if (argc % 2) return usage_error("options take a value");
-  if (out.empty()) return usage_error("contact-sheet needs --out FILE.png");
-  const auto st = dub4::sim::write_contact_sheet(out, wp, int(places));
+  std::string error;
+  if (!cli::parse(c, argc, argv, error)) return usage_error(error);
+  const auto st = dub4::sim::write_contact_sheet(out, wp, places);
   if (!st) {
     std::fprintf(stderr, "dub4-sim: %s\n", st.message);
     return 1;
   }
-  std::printf("%s: %d places x %zu conditions\n", out.c_str(), int(places), dub4::sim::conditions().size());
+  std::printf("%s: %d places x %zu conditions\n", out.c_str(), places, dub4::sim::conditions().size());
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) return usage_error("no command");
+  if (argc < 2) return usage_error("dub4-sim: no command");
   const std::string cmd = argv[1];
-  for (int i = 1; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::printf("%s", kUsage);
+  if (cmd == "--help" || cmd == "-h") {
+    std::printf("%s", full_help().c_str());
+    return 0;
+  }
+  if (cmd == "conditions") {
+    const cli::Command c = conditions_command();
+    if (cli::wants_help(argc - 2, argv + 2)) {
+      std::printf("%s", cli::help(c).c_str());
       return 0;
     }
-  if (cmd == "conditions") {
+    if (std::string error; !cli::parse(c, argc - 2, argv + 2, error)) return usage_error(error);
     for (const auto& c : dub4::sim::conditions()) std::printf("%-16s %s\n", c.name.c_str(), c.description.c_str());
     return 0;
   }
   if (cmd == "render") return cmd_render(argc - 2, argv + 2);
   if (cmd == "contact-sheet") return cmd_contact_sheet(argc - 2, argv + 2);
-  return usage_error(("unknown command " + cmd).c_str());
+  return usage_error("dub4-sim: unknown command " + cmd);
 }

@@ -10,19 +10,59 @@
 
 #include "core/vo/visual_odometry.h"
 #include "hal/camera/rectifying_source.h"
+#include "firmware/config/cli_flags.h"
 #include "tools/common/odometry_error.h"
 #include "tools/common/png_io.h"
+#include "tools/common/progress.h"
 
 namespace {
 
-const char* kUsage =
-    "usage: dub4-vo LOG [--out traj.txt] [--json] [--frames N] [--fast-threshold T] [--per-cell K]\n"
-    "  runs stereo VO over the stereo log LOG; prints drift against the log's ground truth\n"
-    "  (translational %% and deg/m over segments of 10-40 m, or 100-800 m for paths of 200 m or more)\n"
-    "  and the per-frame time distribution. --out writes the trajectory in TUM format\n"
-    "  (t x y z qx qy qz qw, vehicle in the first frame's vehicle frame). --json prints one object.\n"
-    "  --fast-threshold and --per-cell override the detector threshold and features per grid cell.\n"
-    "  Raw (unrectified) rigs are rectified on the way in.\n";
+struct Options {
+  std::string log_dir, out;
+  bool json = false;
+  int max_frames = 0, fast_threshold = 0, per_cell = 0;  // 0: all frames / VoConfig's own
+};
+
+dub4::cli::Command command(Options& o) {
+  namespace cli = dub4::cli;
+  const dub4::VoConfig vo;
+  return {"dub4-vo",
+          "LOG",
+          "runs stereo VO over the stereo log LOG; prints drift against the log's ground truth (translational %\n"
+          "and deg/m over segments of 10-40 m, or 100-800 m for paths of 200 m or more) and the per-frame time\n"
+          "distribution. Raw (unrectified) rigs are rectified on the way in.",
+          {cli::value("--out", "FILE", "write the trajectory in TUM format (t x y z qx qy qz qw, vehicle in the first "
+                                       "frame's vehicle frame)",
+                      o.out),
+           cli::flag("--json", "print one JSON object instead of text", o.json),
+           cli::custom("--frames", "N", "process only the first N frames", "all",
+                       [&o](const std::string& v, std::string& e) {
+                         long long n = 0;
+                         if (!cli::parse_integer(v, n) || n < 1 || n > 100000000) return e = "'" + v + "' is not a frame count >= 1", false;
+                         o.max_frames = int(n);
+                         return true;
+                       }),
+           cli::custom("--fast-threshold", "T", "FAST detector threshold", std::to_string(vo.fast.threshold),
+                       [&o](const std::string& v, std::string& e) {
+                         long long n = 0;
+                         if (!cli::parse_integer(v, n) || n < 1 || n > 255) return e = "'" + v + "' is not in [1, 255]", false;
+                         o.fast_threshold = int(n);
+                         return true;
+                       }),
+           cli::custom("--per-cell", "K", "features kept per grid cell", std::to_string(vo.buckets.per_cell),
+                       [&o](const std::string& v, std::string& e) {
+                         long long n = 0;
+                         if (!cli::parse_integer(v, n) || n < 1 || n > 10000) return e = "'" + v + "' is not in [1, 10000]", false;
+                         o.per_cell = int(n);
+                         return true;
+                       })},
+          [&o](const std::string& v, std::string&) {
+            o.log_dir = v;
+            return true;
+          },
+          1,
+          1};
+}
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
@@ -33,35 +73,20 @@ double percentile(std::vector<double> v, double q) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string log_dir, out;
-  bool json = false;
-  int max_frames = -1, fast_threshold = -1, per_cell = -1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::printf(kUsage);
-      return 0;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--out" && i + 1 < argc) {
-      out = argv[++i];
-    } else if (a == "--frames" && i + 1 < argc) {
-      max_frames = std::atoi(argv[++i]);
-    } else if (a == "--fast-threshold" && i + 1 < argc) {
-      fast_threshold = std::atoi(argv[++i]);
-    } else if (a == "--per-cell" && i + 1 < argc) {
-      per_cell = std::atoi(argv[++i]);
-    } else if (a[0] != '-' && log_dir.empty()) {
-      log_dir = a;
-    } else {
-      std::fprintf(stderr, "dub4-vo: unexpected argument %s\n%s", a.c_str(), kUsage);
-      return 2;
-    }
+  Options opt;
+  const dub4::cli::Command cmd = command(opt);
+  if (dub4::cli::wants_help(argc - 1, argv + 1)) {
+    std::printf("%s", dub4::cli::help(cmd).c_str());
+    return 0;
   }
-  if (log_dir.empty()) {
-    std::fprintf(stderr, "%s", kUsage);
+  if (std::string error; !dub4::cli::parse(cmd, argc - 1, argv + 1, error)) {
+    std::fprintf(stderr, "%s\n(dub4-vo --help lists the options)\n", error.c_str());
     return 2;
   }
+  const std::string& log_dir = opt.log_dir;
+  const std::string& out = opt.out;
+  const bool json = opt.json;
+  const int max_frames = opt.max_frames, fast_threshold = opt.fast_threshold, per_cell = opt.per_cell;
   const dub4::host::PngDecoder png;
   // Raw rigs are rectified on the way in; rectified logs pass through.
   dub4::hal::RectifyingSource source;
@@ -82,6 +107,7 @@ int main(int argc, char** argv) {
   Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
   std::vector<double> ms;
   int failures = 0;
+  dub4::host::ProgressReporter progress("vo " + log_dir, "frames", n);
   double sum_features = 0, sum_stereo = 0, sum_assoc = 0, sum_inliers = 0, sum_rms = 0;
   for (int i = 0; i < n; ++i) {
     if (auto st = source.read_frame(i, dub4::make_view(left.data(), calib.width, calib.height, ch),
@@ -104,7 +130,9 @@ int main(int argc, char** argv) {
     else if (r.status != dub4::VoStatus::FirstFrame) ++failures;
     est.push_back(T_world);
     if (log.has_ground_truth()) gt.push_back(log.ground_truth(0).inverse() * log.ground_truth(i));
+    progress.update(i + 1);
   }
+  progress.finish();
   if (!out.empty()) {
     FILE* f = std::fopen(out.c_str(), "w");
     if (!f) {

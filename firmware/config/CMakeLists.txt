@@ -12,3 +12,9 @@ add_library(dub4_pod_config
 )
 target_include_directories(dub4_pod_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dub4_pod_config PUBLIC dub4_core dub4_mapstore dub4_runtime opencv_core_only PRIVATE dub4_warnings)
+
+# Command-line flags from one table per command (parser and --help), for the dub4 command and the
+# host tools alike. Standard library only.
+add_library(dub4_cli cli_flags.cpp)
+target_include_directories(dub4_cli PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(dub4_cli PRIVATE dub4_warnings)

@@ -1,5 +1,6 @@
 #include "firmware/pod/run_pod.h"
 
+#include "firmware/config/param_table.h"
 #include "firmware/config/pod_config.h"
 
 #include <algorithm>
@@ -34,73 +35,83 @@ PodOptions options_from_config(const config::PodConfig& c) {
 
 PodOptions default_options() { return options_from_config(config::PodConfig{}); }
 
-// Two passes: the config file and --set assignments make the PodConfig (validated as a whole), then
-// the convenience flags override the options made from it.
+namespace {
+
+// A flag that is another name for one entry of the parameter table: it documents and sets that entry.
+cli::Flag alias(const char* flag, const char* value_name, const char* param, RunFlags& f) {
+  const config::Param* p = config::find_param(param);
+  if (!p) std::abort();  // a programming error, caught by every test that starts the pod
+  const std::string def = *p->default_text ? p->default_text : "none";
+  return cli::custom(flag, value_name, std::string(p->doc) + " (= --set " + param + ")", def,
+                     [&f, param](const std::string& v, std::string&) {
+                       f.assignments.push_back(std::string(param) + "=" + v);
+                       return true;
+                     });
+}
+
+}  // namespace
+
+cli::Command run_flags(RunFlags& f) {
+  return {"dub4 run",
+          "",
+          "runs the pod: camera in, pose out on CAN, within the fixed memory budget and the frame deadline\n"
+          "(docs/POD.md). Needs a map and a camera, from the flags or the configuration.",
+          {cli::value("--config", "FILE", "the pod's configuration, OpenCV YAML (firmware/config/pod.yml); read first",
+                      f.config),
+           cli::custom("--set", "NAME=VALUE", "set one parameter of the configuration (--print-config lists them)",
+                       "none",
+                       [&f](const std::string& v, std::string&) {
+                         f.assignments.push_back(v);
+                         return true;
+                       }),
+           cli::flag("--print-config", "print every parameter with its value and documentation to stderr",
+                     f.print_config),
+           alias("--map", "pod.dub4map", "map.path", f),
+           alias("--camera", "log:DIR", "pod.camera", f),
+           alias("--can", "socketcan:IFACE|candump:FILE|none", "pod.can", f),
+           alias("--journal", "FILE", "journal.path", f),
+           alias("--rate", "HZ", "pod.rate_hz", f),
+           alias("--np", "N", "pool.threads", f),
+           alias("--nr", "N", "pool.max_rounds", f),
+           alias("--start-node", "ID", "pod.start_node", f),
+           cli::custom("--no-mlock", "", "do not lock the pod's memory (= --set pod.mlockall=false)", "lock",
+                       [&f](const std::string&, std::string&) {
+                         f.assignments.push_back("pod.mlockall=false");
+                         return true;
+                       },
+                       cli::Arity::None),
+           cli::value("--loops", "N", "play the camera log this many times, re-seeding at the start node each time",
+                      f.loops, 1, 1000000),
+           cli::value("--linger", "S", "after the camera stops, keep the heartbeat going this many seconds",
+                      f.linger_s, 0, 86400),
+           cli::value("--pose-log", "FILE", "write the poses as the pod held them (for checking a CAN decoder)",
+                      f.pose_log),
+           cli::flag("--json", "print the run's summary as one JSON object", f.json)},
+          nullptr,
+          0,
+          0};
+}
+
 bool parse_run_options(int argc, char** argv, PodOptions& o, bool& json, std::string& error) {
+  RunFlags f;
+  const cli::Command c = run_flags(f);
+  if (!cli::parse(c, argc, argv, error)) return false;
   config::PodConfig cfg;
-  bool print = false;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--print-config") print = true;
-    if ((a == "--config" || a == "--set") && i + 1 >= argc) {
-      error = "missing value after " + a;
-      return false;
-    }
-    if (a == "--config" && !config::load_pod_config(argv[++i], cfg, error)) return false;
-    if (a == "--set" && !config::apply_override(argv[++i], cfg, error)) return false;
-  }
+  if (!f.config.empty() && !config::load_pod_config(f.config, cfg, error)) return false;
+  for (const std::string& a : f.assignments)
+    if (!config::apply_override(a, cfg, error)) return false;
   if (const auto problems = config::validate_pod_config(cfg); !problems.empty()) {
     error = "configuration: " + problems.front();
     return false;
   }
-  if (print) std::fprintf(stderr, "%s", config::describe_pod_config(cfg).c_str());
+  if (f.print_config) std::fprintf(stderr, "%s", config::describe_pod_config(cfg).c_str());
   o = options_from_config(cfg);
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json" || a == "--no-mlock" || a == "--print-config") {
-      if (a == "--json") json = true;
-      if (a == "--no-mlock") o.mlock = false;
-      continue;
-    }
-    if (a == "--config" || a == "--set") {
-      ++i;
-      continue;
-    }
-    if (i + 1 >= argc) {
-      error = "missing value after " + a;
-      return false;
-    }
-    const std::string v = argv[++i];
-    char* end = nullptr;
-    const auto number = [&](double& out) {
-      out = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end) error = a + ": not a number: " + v;
-      return error.empty();
-    };
-    double x = 0;
-    if (a == "--map") o.map_path = v;
-    else if (a == "--camera") o.camera = v;
-    else if (a == "--can") o.can = v;
-    else if (a == "--journal") o.journal = v;
-    else if (a == "--pose-log") o.pose_log = v;
-    else if (a == "--rate" && number(x)) o.rate_hz = x;
-    else if (a == "--np" && number(x)) o.pipeline.pool.threads = int(x);
-    else if (a == "--nr" && number(x)) o.pipeline.pool.max_rounds = int(x);
-    else if (a == "--start-node" && number(x)) o.start_node = std::uint32_t(x);
-    else if (a == "--loops" && number(x)) o.loops = int(x);
-    else if (a == "--linger" && number(x)) o.linger_s = x;
-    else {
-      if (error.empty()) error = "unknown option " + a;
-      return false;
-    }
-  }
+  o.loops = f.loops;
+  o.linger_s = f.linger_s;
+  o.pose_log = f.pose_log;
+  json = f.json;
   if (o.map_path.empty() || o.camera.empty()) {
     error = "run needs --map and --camera (or map.path and pod.camera in the config)";
-    return false;
-  }
-  if (o.pipeline.pool.threads < 1 || o.pipeline.pool.threads > 16 || o.pipeline.pool.max_rounds < 1 ||
-      o.pipeline.pool.max_rounds > 16 || !(o.rate_hz >= 0) || o.loops < 1) {
-    error = "--np and --nr must be in 1..16, --rate >= 0 (0: as fast as it runs), --loops >= 1";
     return false;
   }
   return true;

@@ -2,7 +2,9 @@
 // `dub4 run`: options from the command line, one pod run, its summary (text or JSON) and the pose log
 // an independent CAN decoder can be checked against.
 #include <string>
+#include <vector>
 
+#include "firmware/config/cli_flags.h"
 #include "firmware/config/pod_config.h"
 #include "firmware/pod/pod_runtime.h"
 
@@ -17,8 +19,20 @@ struct RunSummary {
 PodOptions options_from_config(const config::PodConfig& c);
 PodOptions default_options();
 
-// --config FILE (OpenCV YAML, firmware/config/pod.yml) and --set NAME=VALUE build the configuration;
-// --map, --camera, --can, --rate, --np, --nr, ... override it.
+// The flags of `dub4 run`, from one table (firmware/config/cli_flags.h) that drives both the parser and
+// --help. --config FILE (OpenCV YAML, firmware/config/pod.yml) is read first; then --set NAME=VALUE and
+// the aliases (--map, --camera, --can, --journal, --rate, --np, --nr, --start-node, --no-mlock), which
+// are entries of the pod's parameter table (firmware/config/param_table.h) with its documentation,
+// default and range, apply in command-line order. --loops, --linger and --pose-log are of the run only.
+struct RunFlags {
+  std::string config;                    // --config FILE
+  std::vector<std::string> assignments;  // NAME=VALUE, from --set and the aliases, in order
+  int loops = 1;
+  double linger_s = 0;
+  std::string pose_log;
+  bool json = false, print_config = false;
+};
+cli::Command run_flags(RunFlags& f);
 bool parse_run_options(int argc, char** argv, PodOptions& out, bool& json, std::string& error);
 // Runs the pod; writes the pose log if asked. 0 on success; 3 when the map was unusable (the pod
 // still ran, publishing FAULT); 1 when it could not start.

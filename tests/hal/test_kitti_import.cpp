@@ -1,4 +1,4 @@
-// PNG decoding (host) and the KITTI importer, on the shared 51-frame excerpt and on small hand-made sequences.
+// PNG decoding (host) and the KITTI importer, on the 51-frame KITTI excerpt in tests/data and on small hand-made sequences.
 #include <gtest/gtest.h>
 #include <png.h>
 
@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 using hal::Status;
 using namespace test;
 
-const std::string kExcerpt = DUB4_SHARED_DIR "/data/kitti-excerpt";
+const std::string kExcerpt = DUB4_TEST_DATA_DIR "/kitti-excerpt";
 
 std::vector<std::uint8_t> decode_png(const std::string& path, int width, int height, int channels) {
   std::vector<std::uint8_t> pixels(std::size_t(width) * height * channels);

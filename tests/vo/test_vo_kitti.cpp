@@ -16,7 +16,7 @@ TEST(VisualOdometryKitti, ExcerptDriftIsSmall) {
   const std::string out =
       (std::filesystem::temp_directory_path() / ("dub4_vo_kitti_" + std::to_string(::getpid()))).string();
   std::filesystem::remove_all(out);
-  const hal::Status st = host::import_kitti(DUB4_SHARED_DIR "/data/kitti-excerpt", out);
+  const hal::Status st = host::import_kitti(DUB4_TEST_DATA_DIR "/kitti-excerpt", out);
   ASSERT_TRUE(st.ok) << st.message;
   hal::StereoLogReader log;
   ASSERT_TRUE(hal::StereoLogReader::open(out, log).ok);

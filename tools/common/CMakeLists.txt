@@ -5,6 +5,12 @@ add_library(dub4_host
   odometry_error.cpp
   map_builder.cpp
   closure_error.cpp
+  build_with_progress.cpp
 )
 target_include_directories(dub4_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore PNG::PNG PRIVATE dub4_warnings)
+target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore dub4_progress PNG::PNG PRIVATE dub4_warnings)
+
+# The progress reporter of every long host step (tools/common/progress.h). Standard library only.
+add_library(dub4_progress progress.cpp)
+target_include_directories(dub4_progress PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(dub4_progress PUBLIC Threads::Threads PRIVATE dub4_warnings)

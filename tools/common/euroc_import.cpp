@@ -289,6 +289,7 @@ Status import_euroc(const std::string& euroc_dir, const std::string& out_log_dir
     const double t = double(p.ns - pairs[0].ns) * 1e-9;  // seconds since the first frame
     s = writer.write_frame(t, as_const(out[0]), as_const(out[1]), sum.ground_truth ? &p.T_world_vehicle : nullptr);
     if (!s) return s;
+    if (options.progress) options.progress(int(&p - pairs.data()) + 1, int(pairs.size()));
   }
   if (!(s = writer.commit())) return s;
   sum.frames = int(pairs.size());

@@ -1,6 +1,7 @@
 #pragma once
 // Converts a EuRoC MAV sequence (ASL layout: mav0/cam0, mav0/cam1, optional ground truth) into a dub4
 // stereo log. The vehicle frame is EuRoC's body (IMU) frame B; see docs/LOG_FORMAT.md.
+#include <functional>
 #include <string>
 
 #include "hal/log/status.h"
@@ -11,6 +12,7 @@ struct EurocImportOptions {
   // false: copy the raw images and write a raw_stereo calib.yml (hal rectifies when reading);
   // true: write rectified images and a rectified calib.yml.
   bool rectify = false;
+  std::function<void(int done, int total)> progress;  // after each stereo pair written (nullable)
 };
 
 struct EurocImportSummary {

@@ -70,7 +70,8 @@ void image_dirs(const fs::path& root, std::string& left, std::string& right) {
 
 }  // namespace
 
-Status import_kitti(const std::string& kitti_dir, const std::string& out_log_dir) {
+Status import_kitti(const std::string& kitti_dir, const std::string& out_log_dir,
+                    const std::function<void(int done, int total)>& progress) {
   const fs::path root(kitti_dir);
   if (!fs::is_directory(root)) return Status::error("%s: missing directory", kitti_dir.c_str());
   double P0[12], P1[12];
@@ -139,6 +140,7 @@ Status import_kitti(const std::string& kitti_dir, const std::string& out_log_dir
     if (!(s = png.decode(right_files[k], right_view))) return s;
     s = writer.write_frame(times[k], as_const(left_view), as_const(right_view), poses.empty() ? nullptr : &poses[k]);
     if (!s) return s;
+    if (progress) progress(int(k + 1), int(n));
   }
   return writer.commit();
 }

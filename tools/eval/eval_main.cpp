@@ -12,6 +12,9 @@
 //     --cross-validate K       §3.2.3: K folds of the logs; each fold is localised against a map
 //                              built from the other folds' logs (no --map needed)
 //     --start-node N           bundle node every traverse starts from (default 0)
+//     --reference-experience ID  global accuracy's reference experience (default: the map's first)
+//     --no-deadline            every round runs (comparison only; default: the pod's 1/16 s budget on
+//                              the virtual clock, so runs are deterministic and what the pod would do)
 //     --report FILE.html       the HTML report;  --json: the numbers on stdout;  --timing: latency in JSON
 // The map is exported to a bundle next to the report (or in /tmp) and localised through the pod's loader.
 #include <unistd.h>
@@ -24,8 +27,10 @@
 #include <vector>
 
 #include "mapstore/export_bundle.h"
-#include "tools/common/map_builder.h"
+#include "firmware/config/cli_flags.h"
+#include "tools/common/build_with_progress.h"
 #include "tools/common/png_io.h"
+#include "tools/common/progress.h"
 #include "tools/eval/localise_log.h"
 
 namespace {
@@ -42,12 +47,6 @@ struct Options {
   std::uint32_t start_node = 0;
 };
 
-const char* kUsage =
-    "usage: dub4-eval --map host.db --log LOG... [--np N] [--nr N] [--policy path|distance]\n"
-    "                 [--sweep-np 1,2,4] [--sweep-nr 1,2] [--policies path,distance] [--experiences] [--record-paths]\n"
-    "                 [--lifelong] [--nvsn] [--cross-validate K] [--start-node N] [--report FILE.html]\n"
-    "                 [--json] [--timing]\n";
-
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
   std::size_t a = 0;
@@ -56,55 +55,76 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-bool parse(int argc, char** argv, Options& o) {
+// A comma-separated list of integers in [1, 16] (--np, --nr and their sweeps).
+dub4::cli::Flag counts(const char* name, const char* value_name, const char* meaning, std::vector<int>& target) {
+  std::string def;
+  for (int v : target) {  // appended piecewise: GCC 12's -Wrestrict misfires on "a" + std::string
+    if (!def.empty()) def += ',';
+    def += std::to_string(v);
+  }
+  return dub4::cli::custom(name, value_name, meaning, def, [&target](const std::string& v, std::string& e) {
+    std::vector<int> out;
+    for (const std::string& x : split(v)) {
+      long long n = 0;
+      if (!dub4::cli::parse_integer(x, n) || n < 1 || n > 16) return e = "'" + x + "' is not an integer in [1, 16]", false;
+      out.push_back(int(n));
+    }
+    target = out;
+    return true;
+  });
+}
+
+dub4::cli::Command command(Options& o) {
+  namespace cli = dub4::cli;
   o.nps = {2};
   o.nrs = {2};
   o.policies = {dub4::RankingPolicy::Path};
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    const auto policy = [](const std::string& p, dub4::RankingPolicy& out) {
-      if (p == "path") out = dub4::RankingPolicy::Path;
-      else if (p == "distance") out = dub4::RankingPolicy::Distance;
-      else return false;
-      return true;
-    };
-    if (a == "--map") o.map = next();
-    else if (a == "--log") {
-      while (i + 1 < argc && argv[i + 1][0] != '-') o.logs.push_back(argv[++i]);
-    } else if (a == "--np") o.nps = {std::atoi(next().c_str())};
-    else if (a == "--nr") o.nrs = {std::atoi(next().c_str())};
-    else if (a == "--sweep-nr") {
-      o.nrs.clear();
-      for (const auto& v : split(next())) o.nrs.push_back(std::atoi(v.c_str()));
+  const auto policies = [&o](const std::string& v, std::string& e) {
+    o.policies.clear();
+    for (const std::string& p : split(v)) {
+      if (p == "path") o.policies.push_back(dub4::RankingPolicy::Path);
+      else if (p == "distance") o.policies.push_back(dub4::RankingPolicy::Distance);
+      else return e = "'" + p + "' is not a ranking policy (path, distance)", false;
     }
-    else if (a == "--sweep-np") {
-      o.nps.clear();
-      for (const auto& v : split(next())) o.nps.push_back(std::atoi(v.c_str()));
-    } else if (a == "--policy" || a == "--policies") {
-      o.policies.clear();
-      for (const auto& v : split(next())) {
-        dub4::RankingPolicy p;
-        if (!policy(v, p)) return false;
-        o.policies.push_back(p);
-      }
-    } else if (a == "--experiences") o.experiences = true;
-    else if (a == "--record-paths") o.record_paths = true;
-    else if (a == "--lifelong") o.lifelong = o.experiences = o.record_paths = true;
-    else if (a == "--nvsn") o.nvsn = true;
-    else if (a == "--cross-validate") o.folds = std::atoi(next().c_str());
-    else if (a == "--start-node") o.start_node = std::uint32_t(std::atoi(next().c_str()));
-    else if (a == "--report") o.report = next();
-    else if (a == "--json") o.json = true;
-    else if (a == "--timing") o.timing = true;
-    else return false;
-  }
-  for (int np : o.nps)
-    if (np < 1 || np > 16) return false;
-  for (int nr : o.nrs)
-    if (nr < 1 || nr > 16) return false;
-  if (o.folds != 0 && (o.folds < 2 || o.folds > int(o.logs.size()))) return false;
-  return !o.logs.empty() && (o.nvsn || o.folds || !o.map.empty()) && !o.nps.empty() && !o.nrs.empty();
+    return true;
+  };
+  const auto lifelong = [&o](const std::string&, std::string&) { return o.lifelong = o.experiences = o.record_paths = true; };
+  return {"dub4-eval",
+          "",
+          "the thesis's localisation experiments on logs (§3.2, §5.5, §6.4.1, §7.4.3), scored against their ground\n"
+          "truth. The map is exported to a bundle next to the report (or in /tmp) and localised through the pod's\n"
+          "loader. Needs --map, except with --nvsn and --cross-validate.",
+          {cli::value("--map", "host.db", "the host map to localise against", o.map),
+           cli::required(cli::list("--log", "LOG", "the stereo logs to localise, in order", o.logs)),
+           counts("--np", "N", "worker threads N_p", o.nps),
+           counts("--nr", "N", "rounds N_r per frame", o.nrs),
+           counts("--sweep-np", "1,2,4", "run every log for each N_p in the list", o.nps),
+           counts("--sweep-nr", "1,2", "and for each N_r in the list", o.nrs),
+           cli::custom("--policy", "path|distance", "candidate ranking", "path", policies),
+           cli::custom("--policies", "path,distance", "run every log with each ranking in the list", "path", policies),
+           cli::flag("--experiences", "the experience policy: failed stretches become experiences (the map grows)",
+                     o.experiences),
+           cli::flag("--record-paths", "record path memory into the map", o.record_paths),
+           cli::custom("--lifelong", "", "logs in order with --experiences and --record-paths; the growth curve", "off",
+                       lifelong, cli::Arity::None),
+           cli::flag("--nvsn", "N-vs-N: a map from each log alone, every other log localised against it", o.nvsn),
+           cli::value("--cross-validate", "K", "K folds of the logs, each against a map of the other folds (0: off)",
+                      o.folds, 0, 1000),
+           cli::value("--start-node", "N", "bundle node every traverse starts from", o.start_node, 0, UINT32_MAX),
+           cli::value("--report", "FILE.html", "write the HTML report", o.report),
+           cli::flag("--json", "print the figures as one JSON object on stdout", o.json),
+           cli::flag("--timing", "include per-frame latency in the JSON", o.timing)},
+          nullptr,
+          0,
+          0};
+}
+
+bool check(const Options& o, std::string& error) {
+  if (o.folds != 0 && (o.folds < 2 || o.folds > int(o.logs.size())))
+    error = "dub4-eval: --cross-validate K needs 2 <= K <= the number of logs";
+  else if (o.map.empty() && !o.nvsn && !o.folds)
+    error = "dub4-eval: needs --map (or --nvsn, --cross-validate)";
+  return error.empty();
 }
 
 std::string scratch_path(const Options& o, const std::string& what) {
@@ -115,7 +135,10 @@ std::string scratch_path(const Options& o, const std::string& what) {
 
 Result export_to(const dub4::mapstore::MapDb& db, const std::string& bundle) {
   dub4::mapstore::ExportReport rep;
-  return dub4::mapstore::export_bundle(db, bundle, rep);
+  dub4::host::ProgressReporter progress("export the map", "nodes");
+  const Result r = dub4::mapstore::export_bundle(db, bundle, rep, [&](std::uint32_t d, std::uint32_t t) { progress.update(long(d), long(t)); });
+  progress.finish(r ? "" : "failed");
+  return r;
 }
 
 std::string describe(const dub4::mapstore::MapDb& db) {
@@ -148,7 +171,13 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
         s.record_paths = o.record_paths;
         dub4::eval::TraverseResult t;
         double new_metres = 0;
-        if (auto r = dub4::eval::localise_log(db, bundle, log, s, t, &new_metres); !r) return r;
+        dub4::host::ProgressReporter progress("localise " + log + " (" + dub4::ranking_policy_name(policy) +
+                                                  ", N_p=" + std::to_string(np) + ", N_r=" + std::to_string(nr) + ")",
+                                              "frames");
+        s.progress = [&progress](int done, int total) { progress.update(done, total); };
+        const Result r = dub4::eval::localise_log(db, bundle, log, s, t, &new_metres);
+        progress.finish(r ? "" : "failed");
+        if (!r) return r;
         std::fprintf(stderr, "%s: %s N_p=%d N_r=%d: P(x>5m) %.4f, P(x>20m) %.4f, RMS lat %.3f m lon %.3f m head %.3f deg, "
                      "%d/%d frames localised, %d new experiences (%.0f m)\n",
                      t.name.c_str(), t.policy.c_str(), np, nr, t.p_fail_5m, t.p_fail_20m, t.rms_lateral_m,
@@ -179,7 +208,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
       dub4::mapstore::MapDb db;
       dub4::host::BuildSummary sum;
       if (auto r = db.open(dbp, true); !r) return r;
-      if (auto r = dub4::host::build_experience(db, o.logs[i], &png, nullptr, sum); !r) return r;
+      if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum); !r) return r;
       if (auto r = export_to(db, bundle); !r) return r;
       for (std::size_t j = 0; j < o.logs.size(); ++j) {
         if (i == j) continue;
@@ -188,7 +217,11 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
         s.nr = o.nrs[0];
         s.policy = o.policies[0];
         dub4::eval::TraverseResult t;
-        if (auto r = dub4::eval::localise_log(db, bundle, o.logs[j], s, t); !r) return r;
+        dub4::host::ProgressReporter progress("N-vs-N: map " + m.map_names[i] + ", live " + m.live_names[j], "frames");
+        s.progress = [&progress](int done, int total) { progress.update(done, total); };
+        const Result r = dub4::eval::localise_log(db, bundle, o.logs[j], s, t);
+        progress.finish(r ? "" : "failed");
+        if (!r) return r;
         m.cells[i * o.logs.size() + j] = t.p_fail_20m;
         std::fprintf(stderr, "N-vs-N: map %s, live %s: %.4f of the route failed for > 20 m\n", m.map_names[i].c_str(),
                      m.live_names[j].c_str(), t.p_fail_20m);
@@ -216,7 +249,7 @@ Result run_cross_validation(const Options& o, dub4::eval::EvalReport& report) {
           continue;
         }
         dub4::host::BuildSummary sum;
-        if (auto r = dub4::host::build_experience(db, o.logs[i], &png, nullptr, sum); !r) return r;
+        if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum); !r) return r;
       }
     }
     dub4::eval::EvalReport part;
@@ -231,14 +264,15 @@ Result run_cross_validation(const Options& o, dub4::eval::EvalReport& report) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::printf("%s", kUsage);
-      return 0;
-    }
   Options o;
-  if (!parse(argc, argv, o)) {
-    std::fprintf(stderr, "%s", kUsage);
+  const dub4::cli::Command cmd = command(o);
+  if (dub4::cli::wants_help(argc - 1, argv + 1)) {
+    std::printf("%s", dub4::cli::help(cmd).c_str());
+    return 0;
+  }
+  std::string error;
+  if (!dub4::cli::parse(cmd, argc - 1, argv + 1, error) || !check(o, error)) {
+    std::fprintf(stderr, "%s\n(dub4-eval --help lists the options)\n", error.c_str());
     return 2;
   }
   dub4::eval::EvalReport report;
