@@ -8,27 +8,24 @@
 #include <string>
 #include <vector>
 
+#include "core/localise/open_loop.h"
 #include "firmware/pod_commands.h"
 #include "hal/log/stereo_log.h"
 
 namespace dub4::pod {
 namespace {
 
+// P(x > 20 m) of one pass over the log: the pod's own localisation flags cut the traverse into
+// open-loop stretches, measured along the log's ground truth (scoring only).
 double p_fail_20m(const std::vector<PoseRecord>& poses, const hal::StereoLogReader& log) {
-  double total = 0, failed = 0, stretch = 0;
+  OpenLoopStretches s;
   for (std::size_t i = 1; i < poses.size(); ++i) {
     const int a = int(poses[i - 1].frame) % log.frame_count(), b = int(poses[i].frame) % log.frame_count();
     const double step = b > a ? (log.ground_truth(b).translation() - log.ground_truth(a).translation()).norm() : 0;
-    total += step;
-    if (poses[i].localised) {
-      if (stretch > 20) failed += stretch;
-      stretch = 0;
-    } else {
-      stretch += step;
-    }
+    s.frame(step, poses[i].localised);
   }
-  if (stretch > 20) failed += stretch;
-  return total > 0 ? failed / total : 0;
+  s.finish();
+  return p_open_loop(s.stretches(), s.driven_m(), 20);
 }
 
 }  // namespace
@@ -77,6 +74,7 @@ int bench_command(int argc, char** argv) {
       o.can = "none";
       o.rate_hz = rate;
       o.mlock = false;
+      o.pose_records = std::uint32_t(log.frame_count());  // every frame of the pass, for P(x > 20 m)
       o.pipeline.pool.threads = np;
       o.pipeline.pool.max_rounds = nr;
       o.pipeline.pool.pin_cpus = true;

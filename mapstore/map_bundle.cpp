@@ -159,6 +159,11 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
     map_ = nullptr;
     return status(BundleError::Io, "mmap: %s", std::strerror(errno));
   }
+  // Under mlockall(MCL_FUTURE) (the pod) the new mapping is locked; the graph must stay pageable.
+  if (::munlock(map_, map_bytes_) != 0) {
+    ++paging_.unlock_failures;
+    paging_.last_errno = errno;
+  }
   const auto* p = static_cast<const std::uint8_t*>(map_) - base;
   table_ = reinterpret_cast<const bundle::NodeEntry*>(p + h.node_table_offset);
   offsets_ = reinterpret_cast<const std::uint32_t*>(p + h.graph_offset);
@@ -184,8 +189,16 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
     if (paths_[k].src >= h.node_count || paths_[k].dst >= h.node_count)
       return status(BundleError::Corrupt, "path edge %u names a node outside the map", k);
   // Checking touched every page; give them back so residency follows what the robot uses.
-  ::madvise(map_, map_bytes_, MADV_DONTNEED);
+  release_pages();
   return {};
+}
+
+void MapBundle::release_pages() {
+  ++paging_.releases;
+  if (::madvise(map_, map_bytes_, MADV_DONTNEED) != 0) {
+    ++paging_.release_failures;
+    paging_.last_errno = errno;
+  }
 }
 
 GraphView MapBundle::graph() const { return {offsets_, edges_, offsets_ ? header_.node_count : 0}; }
@@ -269,7 +282,7 @@ BundleStatus MapBundle::prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_
   // Graph pages the search touched stay resident until dropped; dropping them now and then keeps
   // residency to the neighbourhood of the robot however far it drives (they fault back in from the
   // page cache, microseconds each).
-  if (++clock_ % kDropGraphPagesEvery == 0) ::madvise(map_, map_bytes_, MADV_DONTNEED);
+  if (++clock_ % kDropGraphPagesEvery == 0) release_pages();
   BundleStatus result;
   if (!search_.nodes_within(graph(), seed, T_robot_seed, radius_m, out))
     result = status(BundleError::Capacity, "region around node %u exceeds %zu nodes", seed, out.capacity());

@@ -34,6 +34,16 @@ struct BundleStatus {
   explicit operator bool() const { return ok(); }
 };
 
+// The mapped graph's paging: it must stay pageable (a process that mlockall(MCL_FUTURE)s would lock it
+// at mmap, so open() munlocks it at once) for the periodic MADV_DONTNEED to drop the pages the search
+// touched. Every call is checked; failures are counted here, never fatal.
+struct PagingCounters {
+  std::uint64_t releases = 0;          // madvise(MADV_DONTNEED) calls: after open's checks and every few prefetches
+  std::uint64_t release_failures = 0;  // ... that failed (EINVAL: locked pages)
+  std::uint64_t unlock_failures = 0;   // munlock of the new mapping failed
+  int last_errno = 0;                  // of the last failure
+};
+
 struct CachedNode {
   std::uint32_t node = 0;
   std::uint32_t count = 0;
@@ -70,11 +80,16 @@ class MapBundle {
   const CachedNode* node(std::uint32_t index) const;
   std::uint32_t cached_count() const { return std::uint32_t(index_.size()); }
   std::uint64_t cache_bytes() const;  // memory the cache reserved at construction
+  const PagingCounters& paging() const { return paging_; }
+  // The mapped part of the file (node table, graph, path memory); null when closed.
+  const void* mapping() const { return map_; }
+  std::size_t mapping_bytes() const { return map_bytes_; }
 
  private:
   BundleStatus load(std::uint32_t node, std::uint32_t& slot);
   BundleStatus verify_sections(std::uint64_t file_bytes);
   BundleStatus read_at(std::uint64_t offset, void* dst, std::size_t n) const;
+  void release_pages();  // MADV_DONTNEED on the mapping, checked
   struct IndexEntry;
   std::size_t index_position(std::uint32_t node) const;  // in index_, sorted by node
   const IndexEntry* cached(std::uint32_t node) const;
@@ -104,6 +119,7 @@ class MapBundle {
   BoundedVector<NodePose> region_;
   GraphSearch search_;
   std::uint64_t clock_ = 0;
+  PagingCounters paging_;
 };
 
 }  // namespace dub4::mapstore

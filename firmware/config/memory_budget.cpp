@@ -8,6 +8,8 @@
 //             with an image size, its six image planes and cell grids.
 //   journal   PodJournal (firmware/journal): its experience slots, slot rings and path edge buffers;
 //             only when journal.path is set.
+//   records   PodRuntime's run records (firmware/pod/pod_records.h): the pose ring and the latency
+//             histogram; the pose log's 64 KiB text buffer only when a pose log is written (not counted).
 // Not counted: fixed-size members, allocator overhead, thread stacks, the camera source's frame
 // buffers and rectification maps, and the mapped bundle file (paged in by the kernel on demand).
 // tests/config checks each term against the bytes the constructors really allocate.
@@ -28,6 +30,13 @@ struct BundleSlot {
 };
 struct BundleIndexEntry {
   std::uint32_t node, slot;
+};
+struct PodPoseRecord {  // firmware/pod/pod_records.h PoseRecord
+  std::uint32_t frame, node;
+  std::uint8_t state;
+  bool localised;
+  float open_loop_m;
+  double pose[6];
 };
 struct SearchEntry {
   std::uint32_t node, generation, slot;
@@ -105,6 +114,13 @@ u64 journal_bytes(const journal::JournalCapacity& c) {
          2 * edges * sizeof(journal::PathEdgeRecord) + sqlite;
 }
 
+// PoseRing (at least one record) and LatencyHistogram (its bins plus one beyond the range).
+u64 records_bytes(const PodSettings& p) {
+  const u64 poses = u64(std::max<std::uint32_t>(p.pose_records, 1)) * sizeof(PodPoseRecord);
+  const u64 bin = std::max<std::uint32_t>(p.latency_bin_us, 1), range_us = u64(std::max<std::uint32_t>(p.latency_range_ms, 1)) * 1000;
+  return poses + ((range_us + bin - 1) / bin + 1) * sizeof(std::uint32_t);
+}
+
 }  // namespace
 
 PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width, int image_height) {
@@ -115,6 +131,7 @@ PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width, int ima
   b.localiser = localiser_bytes(cfg.localiser, w, h);
   b.vo = vo_bytes(cfg.vo, w, h);
   if (!cfg.journal.path.empty()) b.journal = journal_bytes(cfg.journal.capacity);
+  b.records = records_bytes(cfg.pod);
   return b;
 }
 

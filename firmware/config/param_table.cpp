@@ -45,8 +45,8 @@ constexpr Range kIterations{1, 1000};
 
 const std::array kParams = {
     // Pod loop.
-    Param{"pod.rate_hz", [](C c) -> FieldRef { return &c.pod.rate_hz; }, "16", kPositive,
-          "camera frames per second the frame loop runs at (frame deadline = 1 / rate)"},
+    Param{"pod.rate_hz", [](C c) -> FieldRef { return &c.pod.rate_hz; }, "16", {0, 1000},
+          "camera frames per second the frame loop runs at (frame deadline = 1 / rate; 0: as fast as frames come, 1/16 s)"},
     Param{"pod.status_rate_hz", [](C c) -> FieldRef { return &c.pod.status_rate_hz; }, "10", kPositive,
           "status frames per second on CAN"},
     Param{"pod.sensor_timeout_periods", [](C c) -> FieldRef { return &c.pod.sensor_timeout_periods; }, "3",
@@ -61,6 +61,14 @@ const std::array kParams = {
           "lock all pages after init so no frame waits on a page fault"},
     Param{"pod.publish_margin_ms", [](C c) -> FieldRef { return &c.pod.publish_margin_ms; }, "2", {0, 1000},
           "kept free at the end of the frame period for CAN output, milliseconds"},
+    Param{"pod.clock", [](C c) -> FieldRef { return &c.pod.clock; }, "wall", {},
+          "frame clock: wall (a vehicle) or virtual (modelled costs against the same budget: deterministic replay)"},
+    Param{"pod.pose_records", [](C c) -> FieldRef { return &c.pod.pose_records; }, "4096", {1, 1 << 24},
+          "capacity: the last poses kept in memory, and the queue in front of the pose log file"},
+    Param{"pod.latency_bin_us", [](C c) -> FieldRef { return &c.pod.latency_bin_us; }, "50", {1, 1000000},
+          "frame latency histogram: bin width (median and p99 are exact to it), microseconds"},
+    Param{"pod.latency_range_ms", [](C c) -> FieldRef { return &c.pod.latency_range_ms; }, "1000", {1, 3600000},
+          "frame latency histogram: range; longer frames count in its last bin (the maximum is exact), milliseconds"},
 
     // Visual odometry (core/vo/visual_odometry.h).
     Param{"vo.max_raw_corners", [](C c) -> FieldRef { return &c.vo.max_raw_corners; }, "8000", {1, 1 << 20},
@@ -257,6 +265,14 @@ const std::array kParams = {
           {0, 10}, "check iv: extra allowed disagreement per metre of open loop, metres"},
     Param{"localiser.lost_after_m", [](C c) -> FieldRef { return &c.localiser.lost_after_m; }, "40",
           {0, 100000, true}, "open loop this long reports LOST (the search continues), metres"},
+
+    // Frame pipeline (firmware/pipeline/frame_pipeline.h): coasting when VO fails.
+    Param{"pipeline.coast_sigma_fraction", [](C c) -> FieldRef { return &c.pipeline.coast_sigma_fraction; }, "0.2",
+          {0, 10}, "VO failed: per-frame uncertainty added to the last motion, as a share of it (1 sigma)"},
+    Param{"pipeline.coast_sigma_m", [](C c) -> FieldRef { return &c.pipeline.coast_sigma_m; }, "0.02", {0, 100},
+          "VO failed: per-frame uncertainty floor of the constant-velocity motion, metres (1 sigma)"},
+    Param{"pipeline.coast_sigma_deg", [](C c) -> FieldRef { return &c.pipeline.coast_sigma_deg; }, "0.2", {0, 180},
+          "VO failed: per-frame rotation uncertainty floor of the constant-velocity motion, degrees (1 sigma)"},
 
     // Map bundle (mapstore/map_bundle.h).
     Param{"map.path", [](C c) -> FieldRef { return &c.map.path; }, "", {}, "pod map bundle file; empty: not set",

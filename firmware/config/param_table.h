@@ -13,7 +13,7 @@
 namespace dub4::config {
 
 using FieldRef = std::variant<bool*, int*, std::uint32_t*, long long*, double*, float*, std::string*,
-                              RankingPolicy*, BlurKernel*, runtime::Micros*>;
+                              RankingPolicy*, BlurKernel*, FrameClockKind*, runtime::Micros*>;
 
 // Inclusive [lo, hi]; (lo, hi] when lo_open. Numbers only.
 struct Range {

@@ -36,6 +36,11 @@ struct EnumNames<BlurKernel> {
   static constexpr BlurKernel values[] = {BlurKernel::box, BlurKernel::binomial};
   static const char* name(BlurKernel v) { return v == BlurKernel::box ? "box" : "binomial"; }
 };
+template <>
+struct EnumNames<FrameClockKind> {
+  static constexpr FrameClockKind values[] = {FrameClockKind::wall, FrameClockKind::virtual_clock};
+  static const char* name(FrameClockKind v) { return frame_clock_name(v); }
+};
 
 template <class E>
 std::string enum_choices() {
@@ -106,6 +111,7 @@ std::string allowed_values(const Param& p) {
                                [](std::string*) { return std::string("text"); },
                                [](RankingPolicy*) { return enum_choices<RankingPolicy>(); },
                                [](BlurKernel*) { return enum_choices<BlurKernel>(); },
+                               [](FrameClockKind*) { return enum_choices<FrameClockKind>(); },
                                [&](auto*) { return range_text(p.range); }},
                     probe_field(p));
 }
@@ -119,6 +125,7 @@ std::string format_value(const Param& p, const PodConfig& cfg) {
                                [](std::string* v) { return *v; },
                                [](RankingPolicy* v) { return std::string(EnumNames<RankingPolicy>::name(*v)); },
                                [](BlurKernel* v) { return std::string(EnumNames<BlurKernel>::name(*v)); },
+                               [](FrameClockKind* v) { return std::string(EnumNames<FrameClockKind>::name(*v)); },
                                [](runtime::Micros* v) { return std::to_string(v->count()); }},
                     field_of(p, cfg));
 }
@@ -184,7 +191,8 @@ bool set_from_text(const Param& p, std::string_view text, PodConfig& cfg, std::s
                                [&](long long* v) { return integer(v); },
                                [&](runtime::Micros* v) { return integer(v); }, [&](double* v) { return real(v); },
                                [&](float* v) { return real(v); }, [&](RankingPolicy* v) { return enumerated(v); },
-                               [&](BlurKernel* v) { return enumerated(v); }},
+                               [&](BlurKernel* v) { return enumerated(v); },
+                               [&](FrameClockKind* v) { return enumerated(v); }},
                     p.field(cfg));
 }
 

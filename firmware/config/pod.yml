@@ -4,7 +4,7 @@
 # unknown key is refused; validate_pod_config checks the values against each other.
 ---
 pod:
-  # camera frames per second the frame loop runs at (frame deadline = 1 / rate). (0, 1000]
+  # camera frames per second the frame loop runs at (frame deadline = 1 / rate; 0: as fast as frames come, 1/16 s). [0, 1000]
   rate_hz: 16
   # status frames per second on CAN. (0, 1000]
   status_rate_hz: 10
@@ -20,6 +20,14 @@ pod:
   mlockall: true
   # kept free at the end of the frame period for CAN output, milliseconds. [0, 1000]
   publish_margin_ms: 2
+  # frame clock: wall (a vehicle) or virtual (modelled costs against the same budget: deterministic replay). wall|virtual
+  clock: wall
+  # capacity: the last poses kept in memory, and the queue in front of the pose log file. [1, 16777216]
+  pose_records: 4096
+  # frame latency histogram: bin width (median and p99 are exact to it), microseconds. [1, 1000000]
+  latency_bin_us: 50
+  # frame latency histogram: range; longer frames count in its last bin (the maximum is exact), milliseconds. [1, 3600000]
+  latency_range_ms: 1000
 
 vo:
   # capacity: FAST corners kept before bucketing. [1, 1048576]
@@ -219,6 +227,14 @@ localiser:
   vo_agreement_per_m: 0.05
   # open loop this long reports LOST (the search continues), metres. (0, 100000]
   lost_after_m: 40
+
+pipeline:
+  # VO failed: per-frame uncertainty added to the last motion, as a share of it (1 sigma). [0, 10]
+  coast_sigma_fraction: 0.2
+  # VO failed: per-frame uncertainty floor of the constant-velocity motion, metres (1 sigma). [0, 100]
+  coast_sigma_m: 0.02
+  # VO failed: per-frame rotation uncertainty floor of the constant-velocity motion, degrees (1 sigma). [0, 180]
+  coast_sigma_deg: 0.2
 
 map:
   # pod map bundle file; empty: not set

@@ -8,6 +8,8 @@
 
 namespace dub4::config {
 
+const char* frame_clock_name(FrameClockKind k) { return k == FrameClockKind::virtual_clock ? "virtual" : "wall"; }
+
 bool apply_override(std::string_view assignment, PodConfig& cfg, std::string& error) {
   const std::size_t eq = assignment.find('=');
   if (eq == std::string_view::npos) {

@@ -12,10 +12,16 @@
 #include "core/localise/localiser.h"
 #include "core/vo/visual_odometry.h"
 #include "firmware/journal/journal_types.h"
+#include "firmware/pipeline/frame_pipeline.h"
 #include "firmware/runtime/worker_pool.h"
 #include "mapstore/map_bundle.h"
 
 namespace dub4::config {
+
+// The frame path's clock (firmware/runtime/frame_clock.h): the wall clock on a vehicle; the virtual
+// clock, which charges modelled costs against the same budget, for deterministic replay and tests.
+enum class FrameClockKind : std::uint8_t { wall, virtual_clock };
+const char* frame_clock_name(FrameClockKind k);  // "wall" | "virtual"
 
 struct PodSettings {
   double rate_hz = 16;             // camera frames per second the frame loop runs at
@@ -26,6 +32,21 @@ struct PodSettings {
   std::string can = "none";        // "socketcan:IFACE" | "candump:FILE" | "none"
   bool mlockall = true;            // lock every page after init so no frame ever page-faults
   double publish_margin_ms = 2;    // kept free at the end of the frame period for CAN output
+  FrameClockKind clock = FrameClockKind::wall;
+  // The run's records, fixed whatever the run's length: the last pose_records poses (also the queue
+  // in front of the pose log file), and frame latencies as a histogram of latency_bin_us bins up to
+  // latency_range_ms (beyond it: counted in the last bin; the maximum is kept exactly).
+  std::uint32_t pose_records = 4096;
+  std::uint32_t latency_bin_us = 50;
+  std::uint32_t latency_range_ms = 1000;
+};
+
+// The frame pipeline's own parameters (firmware/pipeline/frame_pipeline.h, whose defaults these are):
+// coasting on a constant-velocity model when VO fails.
+struct PipelineSettings {
+  double coast_sigma_fraction = pipeline::PipelineConfig{}.coast_sigma_fraction;
+  double coast_sigma_m = pipeline::PipelineConfig{}.coast_sigma_m;
+  double coast_sigma_deg = pipeline::PipelineConfig{}.coast_sigma_deg;
 };
 
 struct MapSettings {
@@ -44,6 +65,7 @@ struct PodConfig {
   PodSettings pod;
   VoConfig vo;
   LocaliserConfig localiser;
+  PipelineSettings pipeline;
   MapSettings map;
   runtime::PoolConfig pool;
   JournalSettings journal;
@@ -78,7 +100,8 @@ struct PodMemoryBudget {
   std::uint64_t localiser = 0;   // candidate search, ranking, path memory, recent attempts, matchers
   std::uint64_t vo = 0;          // VisualOdometry's per-feature buffers and image planes
   std::uint64_t journal = 0;     // PodJournal's experience slots and path rings; 0 without journal.path
-  std::uint64_t total() const { return map_cache + map_search + localiser + vo + journal; }
+  std::uint64_t records = 0;     // the pod's pose ring and latency histogram (pod.pose_records, pod.latency_*)
+  std::uint64_t total() const { return map_cache + map_search + localiser + vo + journal + records; }
 };
 PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width = 0, int image_height = 0);
 std::uint64_t pod_memory_budget_bytes(const PodConfig& cfg, int image_width = 0, int image_height = 0);

@@ -16,10 +16,16 @@ void CanPublisher::send(const hal::CanFrame& f) {
   }
 }
 
-void CanPublisher::publish_pose(std::uint32_t node, std::uint16_t map_revision, const Eigen::Isometry3d& T,
-                                const Eigen::Matrix<double, 6, 6>* cov, const Eigen::Vector3d& v, double yaw_rate) {
-  // dub4 axes -> message axes: flip Y and Z (a rotation by pi about X, its own inverse).
-  const Eigen::Matrix3d D = Eigen::Vector3d(1, -1, -1).asDiagonal();
+namespace {
+// dub4 axes -> message axes: flip Y and Z (a rotation by pi about X, its own inverse).
+const Eigen::Matrix3d& flip() {
+  static const Eigen::Matrix3d D = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  return D;
+}
+}  // namespace
+
+can::PoseMessage message_pose(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d& D = flip();
   const Eigen::Matrix3d R = D * T.linear() * D;
   const Eigen::Vector3d t = D * T.translation();
   can::PoseMessage p;
@@ -27,18 +33,28 @@ void CanPublisher::publish_pose(std::uint32_t node, std::uint16_t map_revision, 
   p.yaw_rad = std::atan2(R(1, 0), R(0, 0));
   p.pitch_rad = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
   p.roll_rad = std::atan2(R(2, 1), R(2, 2));
-  p.node_id = node;
-  p.map_revision = map_revision;
+  return p;
+}
+
+can::AccuracyMessage message_accuracy(const Eigen::Isometry3d& T, const Eigen::Matrix<double, 6, 6>& cov) {
+  // T_live_node' = T(Delta) T_live_node gives T_node_live' = T_node_live T(Delta)^-1: to first order the
+  // position moves by -R_node_live d and the attitude by -R_node_live phi, so both blocks turn by R.
+  const Eigen::Matrix3d& R = T.linear();
+  const Eigen::Matrix3d Ct = R * cov.topLeftCorner<3, 3>() * R.transpose();
+  const Eigen::Matrix3d Cr = R * cov.bottomRightCorner<3, 3>() * R.transpose();
+  can::AccuracyMessage a;
+  a.sigma_x_m = std::sqrt(std::max(0.0, Ct(0, 0)));
+  a.sigma_y_m = std::sqrt(std::max(0.0, Ct(1, 1)));
+  a.sigma_z_m = std::sqrt(std::max(0.0, Ct(2, 2)));
+  a.sigma_yaw_rad = std::sqrt(std::max(0.0, Cr(2, 2)));  // about Z (down; message z up: same axis)
+  return a;
+}
+
+void CanPublisher::publish_pose(const can::PoseMessage& p, const can::AccuracyMessage& acc, const Eigen::Vector3d& v,
+                                double yaw_rate) {
   can::VelocityMessage vel;
-  const Eigen::Vector3d vm = D * v;
+  const Eigen::Vector3d vm = flip() * v;
   vel.vx_mps = vm.x(), vel.vy_mps = vm.y(), vel.yaw_rate_radps = -yaw_rate;
-  can::AccuracyMessage acc;
-  if (cov) {  // Delta = (dx, dy, dz, roll, pitch, yaw), eq. 2.25: 1-sigma from the diagonal (flips keep it)
-    acc.sigma_x_m = std::sqrt(std::max(0.0, (*cov)(0, 0)));
-    acc.sigma_y_m = std::sqrt(std::max(0.0, (*cov)(1, 1)));
-    acc.sigma_z_m = std::sqrt(std::max(0.0, (*cov)(2, 2)));
-    acc.sigma_yaw_rad = std::sqrt(std::max(0.0, (*cov)(5, 5)));
-  }
   hal::CanFrame frames[can::kPoseFrames + 2];
   int n = 0;
   std::lock_guard<std::mutex> lock(mutex_);

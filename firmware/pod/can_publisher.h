@@ -14,14 +14,24 @@
 
 namespace dub4::pod {
 
+// T_node_robot (dub4 axes) as the pose message carries it: message axes, roll/pitch/yaw; node and
+// map revision not set.
+can::PoseMessage message_pose(const Eigen::Isometry3d& T_node_robot);
+
+// The 1-sigma accuracy of T_node_robot in message axes, from the localiser's covariance (of
+// T_node_robot^-1 in the solver's Delta coordinates, translation then rotation, perturbed on the left
+// in the robot's frame; LocaliserOutput::covariance): rotated into the node's frame, whose axes the
+// pose is given in. The axis flips to message axes keep the diagonal.
+can::AccuracyMessage message_accuracy(const Eigen::Isometry3d& T_node_robot, const Eigen::Matrix<double, 6, 6>& cov);
+
 class CanPublisher {
  public:
   explicit CanPublisher(hal::CanBus* bus) : bus_(bus) {}  // null: publish nowhere (--can none)
 
-  // T_node_robot in dub4 axes; cov: 6x6 in the solver's Delta coordinates (rotation, translation).
-  void publish_pose(std::uint32_t node, std::uint16_t map_revision, const Eigen::Isometry3d& T_node_robot,
-                    const Eigen::Matrix<double, 6, 6>* covariance, const Eigen::Vector3d& velocity_mps,
-                    double yaw_rate_radps);
+  // pose: message_pose() with node and map revision; accuracy: message_accuracy(), or all not
+  // available; velocity in dub4 axes.
+  void publish_pose(const can::PoseMessage& pose, const can::AccuracyMessage& accuracy,
+                    const Eigen::Vector3d& velocity_mps, double yaw_rate_radps);
   void publish_status(const can::StatusMessage& s);
 
   std::uint64_t frames_written() const { return written_.load(); }

@@ -33,6 +33,17 @@ can::PodState pod_state(LocaliserState s, bool ever_localised) {
 PodRuntime::~PodRuntime() {
   status_stop_.store(true);
   if (status_thread_.joinable()) status_thread_.join();
+  if (poses_) poses_->finish();
+  // Destroy what holds threads and mappings while the lock is on, then give the process its memory back.
+  recorder_.reset();
+  journal_.reset();
+  pipe_.reset();
+  if (memory_locked_ && ::munlockall() != 0)
+    std::fprintf(stderr, "dub4: warning: munlockall failed (%s)\n", std::strerror(errno));
+}
+
+std::uint64_t PodRuntime::record_bytes(std::uint32_t pose_records, std::uint32_t latency_bin_us, std::uint32_t latency_range_ms) {
+  return PoseRing::bytes(pose_records) + LatencyHistogram::bytes(latency_bin_us, latency_range_ms);
 }
 
 long PodRuntime::rss_kib() {
@@ -52,6 +63,13 @@ long PodRuntime::rss_kib() {
 hal::Status PodRuntime::init(const PodOptions& o) {
   opt_ = o;
   period_s_ = 1.0 / (o.rate_hz > 0 ? o.rate_hz : 16.0);
+  // Before anything is allocated or any thread starts: what exists now and every later mapping (heap,
+  // buffers, thread stacks) is locked as it is made. The map bundle munlocks its own mapping right
+  // after mmap, so its graph pages stay pageable and its periodic MADV_DONTNEED can drop them.
+  if (o.mlock && !memory_locked_) {
+    if (::mlockall(MCL_CURRENT | MCL_FUTURE) == 0) memory_locked_ = true;
+    else std::fprintf(stderr, "dub4: warning: mlockall failed (%s): memory may be paged out under pressure\n", std::strerror(errno));
+  }
   if (o.camera.rfind("log:", 0) != 0) return hal::Status::error("camera '%s': expected log:DIR", o.camera.c_str());
   if (auto st = hal::RectifyingSource::open(o.camera.substr(4), camera_); !st) return st;
   const StereoCalib& c = camera_.calib();
@@ -87,16 +105,12 @@ hal::Status PodRuntime::init(const PodOptions& o) {
       }
     }
   }
-  const std::size_t frames = std::size_t(camera_.frame_count()) * std::size_t(std::max(1, o.loops));
-  // Sized for the whole run and touched now, so residency does not creep up as the records fill.
-  latency_.assign(frames, 0.f);
-  sorted_.assign(frames, 0.f);
-  poses_.assign(frames, PoseRecord{});
-  latency_.clear();
-  sorted_.clear();
-  poses_.clear();
-  if (o.mlock && ::mlockall(MCL_CURRENT) != 0)
-    std::fprintf(stderr, "dub4: warning: mlockall failed (%s): memory may be paged out under pressure\n", std::strerror(errno));
+  // The run's records: fixed capacities from the configuration, whatever the run's length.
+  poses_ = std::make_unique<PoseRing>(o.pose_records);
+  latency_ = std::make_unique<LatencyHistogram>(o.latency_bin_us, o.latency_range_ms);
+  loop_rss_.assign(std::size_t(std::max(1, o.loops)), 0);
+  if (!o.pose_log.empty())
+    if (auto st = poses_->open_log(o.pose_log); !st) return st;
   status_thread_ = std::thread([this] { status_loop(); });
   return hal::Status::success();
 }
@@ -111,9 +125,13 @@ can::StatusMessage PodRuntime::status_now() const {
   if (!publisher_->healthy()) s.faults |= can::kFaultCanError;
   // Sticky for the drive: once an experience is lost the map will not learn all of this drive.
   if (journal_ && (!journal_->healthy() || journal_->counters().experiences_dropped > 0)) s.faults |= can::kFaultJournalError;
+  // A pose is sent in TRACKING, COASTING and LOST; it may be used in the first two. Its sigmas always
+  // describe it (while coasting or lost they are the covariance grown by every motion since the last
+  // fix), so they are valid whenever a pose is sent. Velocity is VO's measurement: not while VO fails
+  // and the pod coasts on the constant-velocity model.
   s.pose_valid = s.state == can::PodState::tracking || s.state == can::PodState::coasting;
-  s.velocity_valid = last_frame != 0;
-  s.accuracy_valid = s.state == can::PodState::tracking;
+  s.accuracy_valid = s.pose_valid || s.state == can::PodState::lost;
+  s.velocity_valid = last_frame != 0 && vo_measured_.load() && s.accuracy_valid;
   s.inlier_count = inliers_.load();
   s.open_loop_distance_m = open_loop_m_.load();
   s.pose_age_s = last_pose ? double(now - last_pose) * 1e-9 : NAN;
@@ -137,11 +155,13 @@ PodReport PodRuntime::run() {
   const int ch = camera_.channels();
   const ImageU8 lv = make_view(left_.data(), c.width, c.height, ch), rv = make_view(right_.data(), c.width, c.height, ch);
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period_s_));
-  const auto margin = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(opt_.publish_margin_ms));
+  const double budget_hz = opt_.rate_hz > 0 ? opt_.rate_hz : 16.0;
+  const runtime::FrameClock clock = opt_.virtual_clock ? runtime::FrameClock::virtual_clock(budget_hz, opt_.publish_margin_ms)
+                                                       : runtime::FrameClock::wall(budget_hz, opt_.publish_margin_ms);
   const auto t0 = Clock::now();
   bool ever_localised = false;
   const int n_frames = camera_.frame_count() * std::max(1, opt_.loops);
-  for (int k = 0; k < n_frames && !stop_.load(); ++k) {
+  for (int k = 0; k < n_frames; ++k) {
     if (opt_.rate_hz > 0) std::this_thread::sleep_until(t0 + k * period);
     const auto t_in = Clock::now();
     if (auto st = camera_.read_frame(k % camera_.frame_count(), lv, rv); !st) {
@@ -152,36 +172,43 @@ PodReport PodRuntime::run() {
     if (k > 0 && k % camera_.frame_count() == 0) pipe_->restart(opt_.start_node);  // the replayed log starts over
     const bool faulted = can::PodState(state_.load()) == can::PodState::fault;
     if (faulted) continue;  // no map: nothing to localise against; status keeps saying why
-    const pipeline::FrameOutput& f = pipe_->process(as_const(lv), as_const(rv), std::uint64_t(k),
-                                                    runtime::Deadline(t_in + period - margin));
+    const pipeline::FrameOutput& f = pipe_->process(as_const(lv), as_const(rv), std::uint64_t(k), clock, t_in);
     const LocaliserOutput& out = f.loc.out;
     ever_localised = ever_localised || out.localised;
     const can::PodState ps = pod_state(out.state, ever_localised);
     state_.store(std::uint8_t(ps));
     if (f.map_fault) faults_.fetch_or(can::kFaultMapError);
     if (recorder_)
-      recorder_->frame(camera_.log().time(k % camera_.frame_count()), f.motion, f.vo.covariance, f.vo.new_node,
-                       pipe_->features(), out, f.node_before, f.T_before, f.motion.translation().norm());
+      recorder_->frame(camera_.log().time(k % camera_.frame_count()), f, pipe_->features());
     inliers_.store(out.localised ? out.inliers : -1);
     open_loop_m_.store(out.open_loop_m);
+    vo_measured_.store(f.vo.status == VoStatus::Ok);
+    can::PoseMessage pose = message_pose(out.T_node_robot);
     if (ps != can::PodState::init && ps != can::PodState::searching) {
       const Eigen::Isometry3d T_prev_this = f.motion.inverse();
       const Eigen::Vector3d v = T_prev_this.translation() / period_s_;
       const double yaw_rate = std::atan2(T_prev_this.linear()(1, 0), T_prev_this.linear()(0, 0)) / period_s_;
-      publisher_->publish_pose(out.node, map_revision_, out.T_node_robot, out.localised ? &out.covariance : nullptr, v, yaw_rate);
+      pose.node_id = out.node;
+      pose.map_revision = map_revision_;
+      // The covariance is valid every frame: the match's when localised, grown by every motion since
+      // when coasting or lost, so the vehicle sees the uncertainty grow.
+      publisher_->publish_pose(pose, message_accuracy(out.T_node_robot, out.covariance), v, yaw_rate);
       last_pose_ns_.store(now_ns());
     }
     const auto t_out = Clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(t_out - t_in).count();
-    latency_.push_back(float(ms));
-    poses_.push_back({std::uint32_t(k), out.node, std::uint8_t(ps), out.localised, out.T_node_robot});
-    const bool late = t_out > t_in + period;
+    latency_->add(std::chrono::duration<double, std::milli>(t_out - t_in).count());
+    poses_->push({std::uint32_t(k), out.node, std::uint8_t(ps), out.localised, float(out.open_loop_m), pose.x_m, pose.y_m,
+                  pose.z_m, pose.roll_rad, pose.pitch_rad, pose.yaw_rad});
+    const bool late = !clock.is_virtual() && t_out > t_in + period;  // virtual: only skipped rounds count
     rep.frames_late += late;
     rep.rounds_skipped += f.loc.rounds.rounds_skipped_for_deadline;
     if (late || f.loc.rounds.deadline_missed()) deadline_misses_.fetch_add(1);
+    rep.unlocalised_cut += !out.localised && f.loc.rounds.deadline_missed();
+    rep.constant_velocity += f.constant_velocity;
     rep.localised += out.localised;
     ++rep.frames;
     if (rep.frames == 100) rep.rss_kib_frame100 = rss_kib();
+    if ((k + 1) % camera_.frame_count() == 0) loop_rss_[std::size_t(k / camera_.frame_count())] = rss_kib();
   }
   rep.rss_kib_end = rss_kib();
   // The camera has stopped: the heartbeat goes on (and soon flags the timeout) for linger_s.
@@ -190,13 +217,19 @@ PodReport PodRuntime::run() {
   if (status_thread_.joinable()) status_thread_.join();
   publisher_->publish_status(status_now());
   rep.deadline_misses = deadline_misses_.load();
-  std::vector<float>& sorted = sorted_;  // reserved at init: no heap here either
-  sorted.assign(latency_.begin(), latency_.end());
-  std::sort(sorted.begin(), sorted.end());
-  if (!sorted.empty()) {
-    rep.latency_ms_median = sorted[sorted.size() / 2];
-    rep.latency_ms_p99 = sorted[std::min(sorted.size() - 1, std::size_t(0.99 * double(sorted.size())))];
-    rep.latency_ms_max = sorted.back();
+  rep.latency_ms_median = latency_->quantile_ms(0.5);
+  rep.latency_ms_p99 = latency_->quantile_ms(0.99);
+  rep.latency_ms_max = latency_->max_ms();
+  rep.latency_bin_ms = latency_->bin_ms();
+  poses_->finish();
+  rep.poses_dropped = poses_->dropped();
+  rep.pose_log_errors = poses_->write_errors();
+  rep.memory_locked = memory_locked_;
+  if (pipe_->bundle().is_open()) {
+    const mapstore::PagingCounters& pc = pipe_->bundle().paging();
+    rep.map_page_releases = pc.releases;
+    rep.map_page_release_failures = pc.release_failures;
+    rep.map_unlock_failures = pc.unlock_failures;
   }
   if (recorder_) recorder_->finish();
   if (journal_) {

@@ -1,13 +1,17 @@
 #pragma once
 // The pod runtime: camera in, pose out on CAN, within a fixed memory budget and a frame deadline.
-// init() allocates everything (camera buffers, the pipeline with its map cache, CAN, latency and pose
-// records sized for the run) and locks memory where the system allows; run() then performs no heap
-// allocation per frame. A status thread sends the heartbeat at status_rate_hz whether or not frames
-// arrive, flagging a sensor timeout after sensor_timeout_periods without a frame.
+// init() locks memory first where the system allows (mlockall(MCL_CURRENT | MCL_FUTURE), before any
+// buffer is allocated or thread started, so buffers and stacks are resident; the map bundle unlocks
+// its own mapping, which stays pageable), then allocates everything: camera buffers, the pipeline with
+// its map cache, CAN, and the run's records, whose sizes are configured, not grown with the run
+// (pod_records.h). run() then performs no heap allocation per frame. A status thread sends the
+// heartbeat at status_rate_hz whether or not frames arrive, flagging a sensor timeout after
+// sensor_timeout_periods without a frame.
 //
 // States (status frame): INIT until the map is loaded, SEARCHING around the start node until the
-// first localisation, then TRACKING / COASTING (VO only; open-loop distance counted) / LOST, and
-// FAULT when the map or the camera is unusable.
+// first localisation, then TRACKING / COASTING (VO only, or the constant-velocity model when VO
+// fails; open-loop distance and the pose's sigmas grow) / LOST, and FAULT when the map or the camera
+// is unusable.
 #include <atomic>
 #include <chrono>
 #include <memory>
@@ -20,6 +24,7 @@
 #include "firmware/journal/pod_journal.h"
 #include "firmware/pod/can_publisher.h"
 #include "firmware/pod/journal_recorder.h"
+#include "firmware/pod/pod_records.h"
 #include "hal/camera/rectifying_source.h"
 #include "hal/can/can_bus.h"
 #include "hal/log/status.h"
@@ -27,7 +32,8 @@
 namespace dub4::pod {
 
 struct PodOptions {
-  std::string map_path, camera = "", can = "none", pose_log;
+  std::string map_path, camera = "", can = "none";
+  std::string pose_log;            // every pose as the pod held it, streamed to this file; empty: none
   std::string journal;             // new experiences and path memory (docs/JOURNAL.md); empty: none
   double min_experience_m = 5;     // failed stretches shorter than this are bridged by VO, not recorded
   journal::JournalCapacity journal_capacity;  // max_landmarks_per_node is raised to VO's max_features
@@ -39,19 +45,23 @@ struct PodOptions {
   double linger_s = 0;             // after the camera stops: keep the heartbeat going this long
   bool mlock = true;
   double publish_margin_ms = 2;    // kept free at the end of the frame period for CAN output
+  // The frame path's clock (firmware/runtime/frame_clock.h): the wall clock on a vehicle; the virtual
+  // clock (modelled costs against the same budget) for deterministic replay and tests.
+  bool virtual_clock = false;
+  std::uint32_t pose_records = 4096;  // the last poses kept (and queued for pose_log)
+  std::uint32_t latency_bin_us = 50, latency_range_ms = 1000;  // the latency histogram
   pipeline::PipelineConfig pipeline;
-};
-
-struct PoseRecord {
-  std::uint32_t frame = 0, node = 0;
-  std::uint8_t state = 0;
-  bool localised = false;
-  Eigen::Isometry3d T_node_robot = Eigen::Isometry3d::Identity();
 };
 
 struct PodReport {
   int frames = 0, localised = 0, deadline_misses = 0, rounds_skipped = 0, frames_late = 0;
-  double latency_ms_median = 0, latency_ms_p99 = 0, latency_ms_max = 0;
+  int unlocalised_cut = 0;        // frames that did not localise and had rounds cut by the deadline
+  int constant_velocity = 0;      // frames whose VO failed: coasted on the last good motion
+  double latency_ms_median = 0, latency_ms_p99 = 0, latency_ms_max = 0;  // median, p99: to latency_bin_ms
+  double latency_bin_ms = 0;
+  std::uint64_t poses_dropped = 0, pose_log_errors = 0;  // pose log: writer behind / write failed
+  bool memory_locked = false;     // mlockall succeeded
+  std::uint64_t map_page_releases = 0, map_page_release_failures = 0, map_unlock_failures = 0;
   std::uint64_t can_frames = 0, can_errors = 0;
   std::uint64_t experiences_written = 0, experiences_dropped = 0, path_edges_written = 0;
   long rss_kib_frame100 = 0, rss_kib_end = 0;
@@ -67,10 +77,13 @@ class PodRuntime {
   // map-error flag (run() still publishes status); a camera or CAN spec that cannot open is an error.
   hal::Status init(const PodOptions& options);
   PodReport run();
-  void request_stop() { stop_.store(true); }
-  const std::vector<PoseRecord>& poses() const { return poses_; }  // one per frame processed
-  const std::vector<float>& latencies_ms() const { return latency_; }
+  // After run(): the last PodOptions::pose_records frames processed, oldest first.
+  std::vector<PoseRecord> poses() const { return poses_ ? poses_->last() : std::vector<PoseRecord>{}; }
   const char* map_error() const { return map_error_; }
+  // After run(): resident memory at the end of each pass over the log (--loops), KiB.
+  const std::vector<long>& rss_kib_per_loop() const { return loop_rss_; }
+  // What init allocates for the run's records (pod_memory_budget's records term mirrors it).
+  static std::uint64_t record_bytes(std::uint32_t pose_records, std::uint32_t latency_bin_us, std::uint32_t latency_range_ms);
 
  private:
   void status_loop();
@@ -85,16 +98,18 @@ class PodRuntime {
   std::unique_ptr<CanPublisher> publisher_;
   std::unique_ptr<journal::PodJournal> journal_;
   std::unique_ptr<JournalRecorder> recorder_;
-  std::vector<float> latency_, sorted_;
-  std::vector<PoseRecord> poses_;
+  std::unique_ptr<PoseRing> poses_;
+  std::unique_ptr<LatencyHistogram> latency_;
+  std::vector<long> loop_rss_;  // sized at init: one per loop
   std::thread status_thread_;
-  std::atomic<bool> stop_{false}, status_stop_{false};
+  std::atomic<bool> status_stop_{false};
+  bool memory_locked_ = false;
   // Shared with the status thread.
   std::atomic<std::uint8_t> state_{std::uint8_t(can::PodState::init)}, faults_{0};
   std::atomic<int> inliers_{-1}, deadline_misses_{0};
+  std::atomic<bool> vo_measured_{false};  // the last frame's motion came from VO, not the constant-velocity model
   std::atomic<double> open_loop_m_{0};
   std::atomic<std::int64_t> last_frame_ns_{0}, last_pose_ns_{0};
-  bool have_pose_ = false;
   std::uint16_t map_revision_ = can::kMapRevisionNotAvailable;
   char map_error_[320] = {0};
   double period_s_ = 1.0 / 16;

@@ -22,6 +22,10 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.start_node = c.pod.start_node;
   o.mlock = c.pod.mlockall;
   o.publish_margin_ms = c.pod.publish_margin_ms;
+  o.virtual_clock = c.pod.clock == config::FrameClockKind::virtual_clock;
+  o.pose_records = c.pod.pose_records;
+  o.latency_bin_us = c.pod.latency_bin_us;
+  o.latency_range_ms = c.pod.latency_range_ms;
   o.journal = c.journal.path;
   o.journal_capacity = c.journal.capacity;
   o.min_experience_m = c.journal.min_experience_m;
@@ -30,6 +34,9 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.pipeline.bundle = c.map.capacity;
   o.pipeline.pool = c.pool;
   o.pipeline.prefetch_margin_m = std::max(0.0, c.map.prefetch_radius_m - c.localiser.search_radius_m);
+  o.pipeline.coast_sigma_fraction = c.pipeline.coast_sigma_fraction;
+  o.pipeline.coast_sigma_m = c.pipeline.coast_sigma_m;
+  o.pipeline.coast_sigma_deg = c.pipeline.coast_sigma_deg;
   return o;
 }
 
@@ -71,6 +78,7 @@ cli::Command run_flags(RunFlags& f) {
            alias("--can", "socketcan:IFACE|candump:FILE|none", "pod.can", f),
            alias("--journal", "FILE", "journal.path", f),
            alias("--rate", "HZ", "pod.rate_hz", f),
+           alias("--clock", "wall|virtual", "pod.clock", f),
            alias("--np", "N", "pool.threads", f),
            alias("--nr", "N", "pool.max_rounds", f),
            alias("--start-node", "ID", "pod.start_node", f),
@@ -124,42 +132,44 @@ int run_pod(const PodOptions& o, RunSummary& s) {
     return 1;
   }
   s.report = pod.run();
+  s.rss_kib_per_loop = pod.rss_kib_per_loop();
   s.map_error = pod.map_error();
   if (o.can.rfind("candump:", 0) == 0) s.candump_log = o.can.substr(8);
-  if (!o.pose_log.empty()) {
-    // The poses as the pod held them, in the CAN message's axes (x forward, y left, z up): what an
-    // independent decoder of the candump log must find.
-    std::FILE* f = std::fopen(o.pose_log.c_str(), "w");
-    if (!f) {
-      std::fprintf(stderr, "dub4: cannot write %s\n", o.pose_log.c_str());
-      return 1;
-    }
-    std::fprintf(f, "# frame node state localised x_m y_m z_m roll_rad pitch_rad yaw_rad\n");
-    const Eigen::Matrix3d D = Eigen::Vector3d(1, -1, -1).asDiagonal();
-    for (const PoseRecord& p : pod.poses()) {
-      const Eigen::Matrix3d R = D * p.T_node_robot.linear() * D;
-      const Eigen::Vector3d t = D * p.T_node_robot.translation();
-      std::fprintf(f, "%u %u %u %d %.6f %.6f %.6f %.7f %.7f %.7f\n", p.frame, p.node, unsigned(p.state), p.localised ? 1 : 0,
-                   t.x(), t.y(), t.z(), std::atan2(R(2, 1), R(2, 2)), std::asin(std::clamp(-R(2, 0), -1.0, 1.0)),
-                   std::atan2(R(1, 0), R(0, 0)));
-    }
-    std::fclose(f);
+  const PodReport& r = s.report;
+  if (!o.pose_log.empty() && (r.pose_log_errors || r.poses_dropped)) {
+    // The run went on; the file the caller asked for is incomplete.
+    std::fprintf(stderr, "dub4: %s is incomplete: %llu write errors, %llu poses dropped (writer behind; pod.pose_records)\n",
+                 o.pose_log.c_str(), (unsigned long long)r.pose_log_errors, (unsigned long long)r.poses_dropped);
+    return 1;
   }
   return s.map_error.empty() ? 0 : 3;
 }
 
 std::string run_summary_json(const RunSummary& s) {
   const PodReport& r = s.report;
-  char buf[1024];
+  char buf[1536];
   std::snprintf(buf, sizeof buf,
-                "{\"frames\": %d, \"localised\": %d, \"deadline_misses\": %d, \"rounds_skipped\": %d, \"frames_late\": %d, "
-                "\"latency_ms_median\": %.3f, \"latency_ms_p99\": %.3f, \"latency_ms_max\": %.3f, \"can_frames\": %llu, "
-                "\"can_errors\": %llu, \"experiences_written\": %llu, \"experiences_dropped\": %llu, \"rss_kib_frame100\": %ld, \"rss_kib_end\": %ld, \"final_state\": %d, \"faults\": %d, "
+                "{\"frames\": %d, \"localised\": %d, \"constant_velocity\": %d, \"deadline_misses\": %d, "
+                "\"rounds_skipped\": %d, \"frames_late\": %d, \"unlocalised_cut\": %d, "
+                "\"latency_ms_median\": %.3f, \"latency_ms_p99\": %.3f, \"latency_ms_max\": %.3f, \"latency_bin_ms\": %.3f, "
+                "\"can_frames\": %llu, \"can_errors\": %llu, \"experiences_written\": %llu, \"experiences_dropped\": %llu, "
+                "\"poses_dropped\": %llu, \"pose_log_errors\": %llu, \"memory_locked\": %s, \"map_page_releases\": %llu, "
+                "\"map_page_release_failures\": %llu, \"map_unlock_failures\": %llu, "
+                "\"rss_kib_frame100\": %ld, \"rss_kib_end\": %ld, \"final_state\": %d, \"faults\": %d, "
                 "\"candump_log\": \"%s\"}",
-                r.frames, r.localised, r.deadline_misses, r.rounds_skipped, r.frames_late, r.latency_ms_median,
-                r.latency_ms_p99, r.latency_ms_max, (unsigned long long)r.can_frames, (unsigned long long)r.can_errors,
-                (unsigned long long)r.experiences_written, (unsigned long long)r.experiences_dropped, r.rss_kib_frame100, r.rss_kib_end, int(r.final_state), int(r.faults), s.candump_log.c_str());
-  return buf;
+                r.frames, r.localised, r.constant_velocity, r.deadline_misses, r.rounds_skipped, r.frames_late,
+                r.unlocalised_cut, r.latency_ms_median, r.latency_ms_p99, r.latency_ms_max, r.latency_bin_ms,
+                (unsigned long long)r.can_frames, (unsigned long long)r.can_errors,
+                (unsigned long long)r.experiences_written, (unsigned long long)r.experiences_dropped,
+                (unsigned long long)r.poses_dropped, (unsigned long long)r.pose_log_errors, r.memory_locked ? "true" : "false",
+                (unsigned long long)r.map_page_releases, (unsigned long long)r.map_page_release_failures,
+                (unsigned long long)r.map_unlock_failures, r.rss_kib_frame100, r.rss_kib_end, int(r.final_state),
+                int(r.faults), s.candump_log.c_str());
+  std::string out(buf);
+  out.pop_back();  // the closing brace
+  out += ", \"rss_kib_per_loop\": [";
+  for (std::size_t i = 0; i < s.rss_kib_per_loop.size(); ++i) out += (i ? ", " : "") + std::to_string(s.rss_kib_per_loop[i]);
+  return out + "]}";
 }
 
 void print_run_summary(const RunSummary& s, bool json) {
@@ -168,9 +178,9 @@ void print_run_summary(const RunSummary& s, bool json) {
     std::printf("%s\n", run_summary_json(s).c_str());
     return;
   }
-  std::printf("dub4: %d frames, %d localised, %d deadline misses (%d late, %d rounds skipped), latency median %.1f ms, "
+  std::printf("dub4: %d frames, %d localised, %d coasted on constant velocity (VO failed), %d deadline misses (%d late, %d rounds skipped), latency median %.1f ms, "
               "p99 %.1f ms, %llu CAN frames (%llu errors), resident %ld KiB at frame 100, %ld KiB at the end\n",
-              r.frames, r.localised, r.deadline_misses, r.frames_late, r.rounds_skipped, r.latency_ms_median, r.latency_ms_p99,
+              r.frames, r.localised, r.constant_velocity, r.deadline_misses, r.frames_late, r.rounds_skipped, r.latency_ms_median, r.latency_ms_p99,
               (unsigned long long)r.can_frames, (unsigned long long)r.can_errors, r.rss_kib_frame100, r.rss_kib_end);
 }
 

@@ -12,6 +12,7 @@ namespace dub4::pod {
 
 struct RunSummary {
   PodReport report;
+  std::vector<long> rss_kib_per_loop;  // resident memory at the end of each loop
   std::string candump_log, map_error;
 };
 

@@ -38,7 +38,7 @@ inline std::string other_value(const Param& p, const PodConfig& avoid) {
   const std::string current = format_value(p, avoid), type = param_type(p);
   std::vector<std::string> tries;
   if (type == "bool") tries = {"true", "false"};
-  else if (type == "enum") tries = {"path", "distance", "box", "binomial"};
+  else if (type == "enum") tries = {"path", "distance", "box", "binomial", "wall", "virtual"};
   else if (type == "string") tries = {"log:/tmp/a \"b\" \\c", "candump:/tmp/can.log", "/tmp/x y/m\\a\"p"};
   else if (type == "double" || type == "float")
     tries = {format_value(p, avoid) == "0" ? "1" : std::to_string(p.range.lo + (p.range.hi - p.range.lo) / 3)};

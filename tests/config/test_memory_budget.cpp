@@ -112,7 +112,7 @@ TEST_P(MemoryBudgetOf, EachTermMatchesItsConstructor) {
   expect_close(b.journal,
                bytes_allocated_by([&] { return std::make_unique<journal::PodJournal>(cfg.journal.capacity); }),
                "journal");
-  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.journal);
+  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.journal + b.records);
   EXPECT_EQ(pod_memory_budget_bytes(cfg, kWidth, kHeight), b.total());
 }
 

@@ -58,7 +58,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"real out of range", "localiser:\n  search_radius_m: -1\n",
                 {"localiser.search_radius_m", "out of range (0, 1000]"}},
         BadFile{"not a number", "localiser:\n  search_radius_m: .nan\n", {"localiser.search_radius_m", "(0, 1000]"}},
-        BadFile{"rate of zero", "pod:\n  rate_hz: 0\n", {"pod.rate_hz", "(0, 1000]"}},
+        BadFile{"negative rate", "pod:\n  rate_hz: -16\n", {"pod.rate_hz", "[0, 1000]"}},
         BadFile{"bad CAN spec", "pod:\n  can: \"usb:0\"\n", {"pod.can", "socketcan:IFACE, candump:FILE or none"}},
         BadFile{"integer beyond 32 bits", "localiser:\n  max_nodes: 4294967312\n",
                 {":4: max_nodes: 4294967312", "32 bits"}},

@@ -1,6 +1,7 @@
 // The pod's CAN output read by someone else's decoder: candied (npm) decodes the candump log with our
 // DBC; every pose must match the pose the pod held within quantisation, counters must run in
 // sequence and every CRC must verify (tests/can/node/check_pose_log.js, which has its own CRC code).
+// The pose log is streamed while the pod runs (memory holds only the last few records).
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -39,6 +40,8 @@ TEST(PodCan, AnIndependentDecoderFindsThePodsPoses) {
   o.pose_log = w.dir + "/decode-poses.txt";
   o.rate_hz = 0;
   o.mlock = false;
+  o.virtual_clock = true;  // what localises must not depend on the machine's load
+  o.pose_records = 16;     // far fewer than the run's frames: the pose log is streamed, not kept
   pod::RunSummary s;
   ASSERT_EQ(pod::run_pod(o, s), 0);
   ASSERT_GT(s.report.localised, 50);
