@@ -24,8 +24,9 @@ constexpr std::uint8_t kMagic[4] = {'D', '4', 'L', 'I'};
 constexpr std::size_t kTableBytes = std::size_t(kContexts) * 128;
 constexpr int kTableSize = 1 << kMaxCodeBits;
 constexpr std::uint32_t kCodeMask = kTableSize - 1;
-// Codes decoded from one 8-byte load (at least 57 bits after the shift by pos % 8).
-constexpr int kPerRefill = 57 / kMaxCodeBits;
+// Codes decoded from one 8-byte load, of which 56 bits are used (at least 57 are valid after the
+// shift by pos % 8).
+constexpr int kPerRefill = 56 / kMaxCodeBits;
 // Activity thresholds: the context is how many of them the activity reaches (0 .. kContexts - 1).
 constexpr std::array<int, kContexts - 1> kThresholds = {1, 2, 4, 6, 9, 13, 19, 28, 42, 64, 96};
 constexpr int kFirstRowContext = kContexts - 1;  // rows with nothing above them
@@ -268,7 +269,7 @@ std::uint64_t load_bits_checked(const Streams& st, int s, std::uint64_t pos) {
 // The positions live in locals: byte stores may alias anything a pointer reaches, and would make
 // the compiler reload them after every symbol.
 template <bool kChecked>
-void decode_symbols_impl(Streams& st, const std::uint16_t* tables, const std::uint8_t* ctx, std::uint8_t* res,
+void decode_symbols_impl(Streams& st, const std::uint16_t* tables, const std::uint16_t* offs, std::uint8_t* res,
                          std::size_t count) {
   std::uint64_t pos[kStreams];
 #pragma GCC unroll 16
@@ -278,49 +279,56 @@ void decode_symbols_impl(Streams& st, const std::uint16_t* tables, const std::ui
     if constexpr (kChecked) return load_bits_checked(st, s, at);
     else return load_le64(data + at / 8) >> (at & 7);
   };
-  auto take = [&](std::uint64_t& w, std::uint64_t& at, std::size_t j) {
-    const unsigned e = tables[(std::size_t(ctx[j]) << kMaxCodeBits) + (w & kCodeMask)];
-    res[j] = std::uint8_t(e);
-    const unsigned l = e >> 8;
-    w >>= l;
-    at += l;
+  auto take = [&](std::uint64_t& w, std::size_t j) {
+    const unsigned e = tables[std::size_t(offs[j]) + (w & kCodeMask)];
+    w >>= (e & 63);  // the code length (low byte, under 64; the mask lets the compiler use e as the count)
+    res[j] = std::uint8_t(e >> 8);
   };
+  // 56 bits of stream below a marker bit: the bits taken from a word are where the marker went.
+  constexpr std::uint64_t kLow56 = (std::uint64_t(1) << 56) - 1, kMarker = std::uint64_t(1) << 56;
+  auto word = [&](int s, std::uint64_t at) { return (load(s, at) & kLow56) | kMarker; };
+  auto used = [](std::uint64_t w) { return std::uint64_t(56 - (63 - std::countl_zero(w))); };
   constexpr std::size_t kGroup = std::size_t(kStreams) * kPerRefill;
   std::size_t j = 0;
   for (; j + kGroup <= count; j += kGroup) {
     std::uint64_t w[kStreams];
 #pragma GCC unroll 16
-    for (int s = 0; s < kStreams; ++s) w[s] = load(s, pos[s]);
+    for (int s = 0; s < kStreams; ++s) w[s] = word(s, pos[s]);
 #pragma GCC unroll 8
     for (int t = 0; t < kPerRefill; ++t) {
 #pragma GCC unroll 16
-      for (int s = 0; s < kStreams; ++s) take(w[s], pos[s], j + std::size_t(t) * kStreams + std::size_t(s));
+      for (int s = 0; s < kStreams; ++s) take(w[s], j + std::size_t(t) * kStreams + std::size_t(s));
     }
+#pragma GCC unroll 16
+    for (int s = 0; s < kStreams; ++s) pos[s] += used(w[s]);
   }
 #pragma GCC unroll 16
   for (int s = 0; s < kStreams; ++s) st.pos[s] = pos[s];
   for (; j < count; ++j) {
     const int s = int(j % kStreams);
-    std::uint64_t w = load_bits_checked(st, s, st.pos[s]);
-    take(w, st.pos[s], j);
+    std::uint64_t w = word(s, st.pos[s]);
+    take(w, j);
+    st.pos[s] += used(w);
   }
 }
 
-[[gnu::noinline]] void decode_symbols(Streams& st, const std::uint16_t* tables, const std::uint8_t* ctx, std::uint8_t* res,
-                    std::size_t count) {
+// `offs`: each symbol's table offset, its context times 2^kMaxCodeBits.
+[[gnu::noinline]] void decode_symbols(Streams& st, const std::uint16_t* tables, const std::uint16_t* offs,
+                                      std::uint8_t* res, std::size_t count) {
   // Unchecked loads only if no stream can reach the last 8 bytes of the buffer in this group.
   const std::uint64_t most = ((count + kStreams - 1) / kStreams) * kMaxCodeBits;
   bool inside = true;
   for (int s = 0; s < kStreams; ++s) inside = inside && (st.pos[s] + most) / 8 + 8 <= st.size;
-  if (inside) decode_symbols_impl<false>(st, tables, ctx, res, count);
-  else decode_symbols_impl<true>(st, tables, ctx, res, count);
+  if (inside) decode_symbols_impl<false>(st, tables, offs, res, count);
+  else decode_symbols_impl<true>(st, tables, offs, res, count);
 }
 
 using cv::v_uint8x16;
 
-// Contexts of row r of all 16 stripes at once (interleaved rows; see context_row).
+// Contexts of row r of all 16 stripes at once (interleaved rows; see context_row), written as
+// table offsets (context << kMaxCodeBits), which saves the decode loop a shift per symbol.
 [[gnu::noinline]] void contexts_simd(const std::uint8_t* up, const std::uint8_t* up2, int n, int C, int i0, int i1,
-                                     std::uint8_t* ctx) {
+                                     std::uint16_t* offs) {
   v_uint8x16 thresholds[kContexts - 1];
   for (int t = 0; t < kContexts - 1; ++t) thresholds[t] = cv::v_setall_u8(std::uint8_t(kThresholds[std::size_t(t)]));
   for (int i = i0; i < i1; ++i) {
@@ -332,7 +340,10 @@ using cv::v_uint8x16;
     const v_uint8x16 act = cv::v_absdiff(b, c) + cv::v_absdiff(b, d) + cv::v_absdiff(c, cc) + cv::v_absdiff(b, bb);
     v_uint8x16 k = cv::v_setzero_u8();
     for (int t = 0; t < kContexts - 1; ++t) k = cv::v_sub_wrap(k, cv::v_max(act, thresholds[t]) == act);  // +1 each
-    cv::v_store(ctx + o, k);
+    cv::v_uint16x8 lo, hi;
+    cv::v_expand(k, lo, hi);
+    cv::v_store(offs + o, lo << kMaxCodeBits);
+    cv::v_store(offs + o + 8, hi << kMaxCodeBits);
   }
 }
 
@@ -522,6 +533,7 @@ Decoder::Decoder(int max_width, int max_channels)
       tables_(std::size_t(kContexts) * kTableSize) {
   for (auto& r : rows_) r.assign(row_capacity_ * kStripes, 0);
   ctx_.assign(row_capacity_ * kStripes, 0);
+  offs_.assign(row_capacity_ * kStripes, 0);
   res_.assign(row_capacity_ * kStripes, 0);
 }
 
@@ -536,11 +548,11 @@ Error Decoder::decode(const std::uint8_t* data, std::size_t size, ImageU8 out) {
   if (std::size_t(n) > row_capacity_) return Error::kCapacity;
   if (frame_crc(data, h.payload_bytes) != get_u32(data + 24)) return Error::kChecksum;
 
-  // Decode tables: every entry of a symbol's code (all extensions of its low bits) holds the
-  // residual and the code length; entries of no code (an incomplete code) hold 0 and the longest
-  // length, so a corrupt stream runs to its end and fails the length check instead of looping.
+  // Decode tables: every entry of a symbol's code (all extensions of its low bits) holds the code
+  // length (low byte) and the residual (high byte); entries of no code (an incomplete code) hold
+  // the longest length and 0, so a corrupt stream runs to its end and fails the length check.
   const std::uint8_t* p = data + kHeaderBytes;
-  std::fill(tables_.begin(), tables_.end(), std::uint16_t(kMaxCodeBits << 8));
+  std::fill(tables_.begin(), tables_.end(), std::uint16_t(kMaxCodeBits));
   for (int k = 0; k < kContexts; ++k) {
     std::uint8_t len[256];
     for (int s = 0; s < 256; s += 2) {
@@ -553,7 +565,7 @@ Error Decoder::decode(const std::uint8_t* data, std::size_t size, ImageU8 out) {
     std::uint16_t* t = tables_.data() + std::size_t(k) * kTableSize;
     for (int s = 0; s < 256; ++s) {
       if (!len[s]) continue;
-      const std::uint16_t entry = std::uint16_t(unfold(s) | len[s] << 8);
+      const std::uint16_t entry = std::uint16_t(len[s] | unfold(s) << 8);
       for (std::uint32_t j = code[s]; j < std::uint32_t(kTableSize); j += 1u << len[s]) t[j] = entry;
     }
   }
@@ -580,15 +592,16 @@ Error Decoder::decode(const std::uint8_t* data, std::size_t size, ImageU8 out) {
     for (int k = 0; k < S; ++k)
       if (r < y0[k + 1] - y0[k]) active[L++] = k;
     if (L == kStripes) {  // all 16 stripes: SIMD across stripes
-      // In chunks of positions, so that contexts and residuals stay in L1 beside the code tables.
-      constexpr int kChunk = 128;
+      // In chunks of positions, so that contexts and residuals stay in L1 beside the code tables;
+      // 160 positions are 2560 symbols, a whole number of groups of kStreams x kPerRefill.
+      constexpr int kChunk = 160;
       for (int i0 = 0; i0 < n; i0 += kChunk) {
         const int i1 = std::min(n, i0 + kChunk);
-        std::uint8_t* ctx = ctx_.data() + std::size_t(i0) * kStripes;
+        std::uint16_t* offs = offs_.data() + std::size_t(i0) * kStripes;
         std::uint8_t* res = res_.data() + std::size_t(i0) * kStripes;
-        if (r == 0) std::fill(ctx, ctx + std::size_t(i1 - i0) * kStripes, std::uint8_t(kFirstRowContext));
-        else contexts_simd(up, r > 1 ? up2 : up, n, C, i0, i1, ctx_.data());
-        decode_symbols(st, tables, ctx, res, std::size_t(i1 - i0) * kStripes);
+        if (r == 0) std::fill(offs, offs + std::size_t(i1 - i0) * kStripes, std::uint16_t(kFirstRowContext << kMaxCodeBits));
+        else contexts_simd(up, r > 1 ? up2 : up, n, C, i0, i1, offs_.data());
+        decode_symbols(st, tables, offs, res, std::size_t(i1 - i0) * kStripes);
         if (h.predictor == Predictor::kMed)
           reconstruct_simd<Predictor::kMed>(r > 0 ? up : nullptr, res_.data(), cur, C, i0, i1);
         else
@@ -614,8 +627,8 @@ Error Decoder::decode(const std::uint8_t* data, std::size_t size, ImageU8 out) {
         const std::size_t k = std::size_t(q) * std::size_t(n) + std::size_t(i);
         const int s = int(j % kStreams);
         const unsigned e = tables[(std::size_t(ctx_[k]) << kMaxCodeBits) + (load_bits_checked(st, s, st.pos[s]) & kCodeMask)];
-        res_[k] = std::uint8_t(e);
-        st.pos[s] += e >> 8;
+        res_[k] = std::uint8_t(e >> 8);
+        st.pos[s] += e & 0xFF;
       }
     for (int q = 0; q < L; ++q) {
       const int y = y0[active[q]] + r;

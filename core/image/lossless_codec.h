@@ -94,8 +94,9 @@ class Decoder {
   std::size_t row_capacity_;           // samples per row
   std::vector<std::uint16_t> tables_;  // kContexts x 2^kMaxCodeBits entries: residual | length << 8
   // Row r of every stripe, interleaved (sample i of stripe k at i * kStripes + k): the rows r-2,
-  // r-1 and r, their contexts and residuals.
+  // r-1 and r, their contexts and residuals (ctx_ also serves the per-stripe path, unleaved).
   std::vector<std::uint8_t> rows_[3], ctx_, res_;
+  std::vector<std::uint16_t> offs_;  // contexts as table offsets (SIMD path)
 };
 
 }  // namespace dub4::lossless
