@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
     o.camera = "log:" + night;
     o.rate_hz = 0;
     o.mlock = false;
+    o.virtual_clock = true;
     o.journal = journal;
     pod::PodRuntime pod;
     if (auto st = pod.init(o); !st) return std::fprintf(stderr, "pod: %s\n", st.message), 1;

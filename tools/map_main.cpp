@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mapstore/export_bundle.h"
+#include "hal/log/stereo_log.h"
 #include "mapstore/journal_merge.h"
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
@@ -28,7 +29,7 @@ namespace cli = dub4::cli;
 // One table per command: the parser and --help both come from it.
 struct Options {
   std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
-  std::string map, out;
+  std::string map, out, calib;
   bool json = false;
 };
 
@@ -76,9 +77,14 @@ cli::Command verify_command(Options& o) {
 
 cli::Command merge_command(Options& o) {
   return with_inputs({"dub4-map merge", "",
-                      "brings a pod journal's new experiences and path memory into the host map (docs/JOURNAL.md);\n"
-                      "one journal per run, and a journal already merged is refused",
-                      {cli::required(cli::value("--map", "host.db", "the host map to merge into", o.map))}, nullptr, 0, 0},
+                      "brings a pod journal's new experiences and path memory into the host map (docs/JOURNAL.md),\n"
+                      "with loop closures along each new experience wherever it matches older nodes; one journal\n"
+                      "per run, and a journal already merged is refused",
+                      {cli::required(cli::value("--map", "host.db", "the host map to merge into", o.map)),
+                       cli::value("--calib", "calib.yml",
+                                  "the pod camera, for a journal that records none (schema 1-2): loop closures along",
+                                  o.calib)},
+                      nullptr, 0, 0},
                      o, "JOURNAL", 1, 1);
 }
 
@@ -199,14 +205,23 @@ int info(const std::string& path, bool json) {
   return 0;
 }
 
-int merge(const std::string& journal, const std::string& map_path) {
+int merge(const std::string& journal, const std::string& map_path, const std::string& calib_path) {
+  dub4::mapstore::MergeOptions options;
+  dub4::StereoCalib calib;
+  if (!calib_path.empty()) {
+    if (auto st = dub4::hal::read_calib(calib_path, calib); !st) {
+      std::fprintf(stderr, "dub4-map: %s\n", st.message);
+      return 1;
+    }
+    options.calibration = &calib;
+  }
   dub4::mapstore::MapDb db;
   if (auto r = db.open(map_path, false); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
   dub4::host::Heartbeat beat("merge " + journal);  // the merge reports no progress of its own
-  const dub4::mapstore::MergeReport rep = dub4::mapstore::merge_journal(db, journal);
+  const dub4::mapstore::MergeReport rep = dub4::mapstore::merge_journal(db, journal, options);
   beat.stop(rep.ok() ? "done" : "failed");
   if (!rep.ok()) {
     std::fprintf(stderr, "dub4-map: merge: %s: %s\n", dub4::mapstore::merge_error_name(rep.error), rep.message.c_str());
@@ -220,6 +235,12 @@ int merge(const std::string& journal, const std::string& map_path) {
   if (rep.path_edges_skipped)  // edges into experiences the pod could not write (e.g. its flash was full)
     std::printf("; %d path edges skipped, %d bridges over them", rep.path_edges_skipped, rep.path_bridges);
   std::printf("\n");
+  if (rep.closures_searched)
+    std::printf("%s: %d loop closures along the new experiences (%d node matches tried), besides their anchor and resume "
+                "links\n",
+                journal.c_str(), rep.closures_along, rep.closure_attempts);
+  else
+    std::printf("%s: %s\n", journal.c_str(), rep.closures_note.c_str());
   return 0;
 }
 
@@ -253,7 +274,7 @@ int main(int argc, char** argv) {
   if (name == "build") return build(o.inputs, o.map);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);
-  if (name == "merge") return merge(o.inputs[0], o.map);
+  if (name == "merge") return merge(o.inputs[0], o.map, o.calib);
   const std::string& path = o.inputs[0];  // verify
   if (is_bundle(path)) return bundle_info(path, false, true);
   dub4::mapstore::MapDb db;

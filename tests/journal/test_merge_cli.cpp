@@ -43,6 +43,8 @@ TEST(MergeCommand, MergesOnceThenRefusesWithANamedError) {
   std::string out;
   ASSERT_EQ(run("merge " + j + " --map " + host, out), 0) << out;
   EXPECT_NE(out.find("1 experiences, 2 nodes, 14 landmarks, 2 loop closures, 1 path edges"), std::string::npos) << out;
+  EXPECT_NE(out.find("no loop closures along new experiences: the journal has no calibration"), std::string::npos)
+      << "a journal opened with a calibration hash only says why it merged without closures along\n" << out;
   EXPECT_EQ(counts(host).experiences, 3u);
   EXPECT_EQ(run("merge " + j + " --map " + host, out), 1);
   EXPECT_NE(out.find("already merged"), std::string::npos) << out;
@@ -66,6 +68,8 @@ TEST(MergeCommand, RefusesForeignFilesOtherCamerasAndBadArguments) {
   EXPECT_EQ(run("merge " + j, out), 2) << "no --map";
   EXPECT_NE(out.find("--map"), std::string::npos) << out;
   EXPECT_EQ(run("merge " + j + " " + j + " --map " + host, out), 2) << "two journals";
+  EXPECT_EQ(run("merge " + j + " --map " + host + " --calib " + scratch("cli_nocalib"), out), 1) << "no such calib.yml";
+  EXPECT_NE(out.find("cli_nocalib"), std::string::npos) << out;
   EXPECT_EQ(run("merge " + j + " --map " + scratch("cli_nomap"), out), 1) << "a map that does not exist";
   EXPECT_EQ(counts(host).experiences, 2u);
 }

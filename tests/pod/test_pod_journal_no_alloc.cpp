@@ -36,6 +36,7 @@ TEST(PodJournalRun, NoThreadAllocatesWhileTheJournalRecordsAndWritesNewExperienc
   o.can = "candump:" + w.dir + "/noalloc.candump";
   o.rate_hz = 0;
   o.mlock = false;
+  o.virtual_clock = true;
   o.journal = journal;
   o.loops = 4;  // at most as many experiences as the journal holds pending: none dropped for capacity
   pod::PodRuntime pod;
@@ -76,6 +77,7 @@ pod::PodReport drive(const std::string& log, const std::string& journal) {
   o.camera = "log:" + log;
   o.rate_hz = 0;
   o.mlock = false;
+  o.virtual_clock = true;
   o.journal = journal;
   pod::PodRuntime pod;
   EXPECT_TRUE(pod.init(o).ok);
