@@ -35,7 +35,7 @@ struct PodPoseRecord {  // firmware/pod/pod_records.h PoseRecord
   std::uint32_t frame, node;
   std::uint8_t state;
   bool localised;
-  float open_loop_m;
+  float open_loop_m, latency_ms;
   double pose[6];
 };
 struct SearchEntry {

@@ -24,6 +24,7 @@ struct PoseRecord {
   std::uint8_t state = 0;  // can::PodState
   bool localised = false;
   float open_loop_m = 0;   // as the status frame carries it
+  float latency_ms = 0;    // frame in (before the camera read) to pose out on CAN
   // T_node_robot in the CAN message's axes (x forward, y left, z up; can_axes_pose): what an
   // independent decoder of the pose frames must find.
   double x_m = 0, y_m = 0, z_m = 0, roll_rad = 0, pitch_rad = 0, yaw_rad = 0;

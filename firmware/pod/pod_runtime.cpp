@@ -196,9 +196,10 @@ PodReport PodRuntime::run() {
       last_pose_ns_.store(now_ns());
     }
     const auto t_out = Clock::now();
-    latency_->add(std::chrono::duration<double, std::milli>(t_out - t_in).count());
-    poses_->push({std::uint32_t(k), out.node, std::uint8_t(ps), out.localised, float(out.open_loop_m), pose.x_m, pose.y_m,
-                  pose.z_m, pose.roll_rad, pose.pitch_rad, pose.yaw_rad});
+    const double latency_ms = std::chrono::duration<double, std::milli>(t_out - t_in).count();
+    latency_->add(latency_ms);
+    poses_->push({std::uint32_t(k), out.node, std::uint8_t(ps), out.localised, float(out.open_loop_m), float(latency_ms),
+                  pose.x_m, pose.y_m, pose.z_m, pose.roll_rad, pose.pitch_rad, pose.yaw_rad});
     const bool late = !clock.is_virtual() && t_out > t_in + period;  // virtual: only skipped rounds count
     rep.frames_late += late;
     rep.rounds_skipped += f.loc.rounds.rounds_skipped_for_deadline;

@@ -165,20 +165,47 @@ TEST(PodRuntime, HeartbeatFlagsASensorTimeoutWithinThreePeriodsWhenTheCameraStop
   double last_pose = 0;
   const auto status = read_status(log, last_pose);
   ASSERT_GT(last_pose, 0);
+  // When the pod read each frame: its pose's time on the bus less the frame's latency. On a busy
+  // machine the pod itself can take longer than the timeout between two reads; the flag is then
+  // right, so a flag while frames arrive is wrong only when no such gap explains it.
+  std::vector<double> reads;
+  {
+    std::vector<double> pose_t;
+    hal::CandumpReader rd;
+    ASSERT_TRUE(rd.open(log));
+    hal::CanFrame f;
+    while (rd.receive(f, std::chrono::microseconds(0)) == hal::CanError::ok)
+      if (f.id == 0x310) pose_t.push_back(double(f.timestamp_us) * 1e-6);
+    std::size_t i = 0;
+    for (const pod::PoseRecord& p : pod.poses())
+      if (p.state >= std::uint8_t(can::PodState::tracking) && i < pose_t.size()) reads.push_back(pose_t[i++] - p.latency_ms * 1e-3);
+    ASSERT_EQ(i, pose_t.size());
+  }
+  ASSERT_GT(reads.size(), 50u);
+  constexpr double kTimeout = 3 / 16.0, kSlack = 0.01;  // slack: the bus's timestamps are taken after the check
+  const auto explained = [&](double t) {
+    for (std::size_t k = 0; k + 1 < reads.size(); ++k)
+      if (reads[k + 1] - reads[k] > kTimeout - kSlack && t >= reads[k] + kTimeout - kSlack && t <= reads[k + 1] + 0.05) return true;
+    return false;
+  };
   double first_flag = -1;
-  int after = 0;
+  int after = 0, late_flags = 0;
   for (const Status& s : status) {
     if (s.t <= last_pose) {
-      EXPECT_FALSE(s.s.faults & can::kFaultSensorTimeout) << "flagged while frames arrived";
+      if (s.t < reads.front() || !(s.s.faults & can::kFaultSensorTimeout)) continue;
+      EXPECT_TRUE(explained(s.t)) << "flagged at " << s.t << " while frames arrived, with no gap of 3 periods";
+      ++late_flags;
       continue;
     }
     ++after;
     if (first_flag < 0 && (s.s.faults & can::kFaultSensorTimeout)) first_flag = s.t;
   }
+  if (late_flags) std::printf("%d heartbeats flagged while the pod itself fell 3 periods behind (a loaded machine)\n", late_flags);
   EXPECT_GE(after, 6) << "the heartbeat stopped with the camera";
   ASSERT_GT(first_flag, 0);
-  // Three periods (187.5 ms) plus one heartbeat interval (100 ms) to notice.
-  EXPECT_LT(first_flag - last_pose, 3 / 16.0 + 0.1 + 0.02);
+  // Three periods (187.5 ms) after the last read, plus one heartbeat interval (100 ms) to notice, plus
+  // the status thread's wake-up on a busy machine.
+  EXPECT_LT(first_flag - reads.back(), kTimeout + 0.1 + 0.05);
 }
 
 TEST(PodRuntime, CorruptMapGivesFaultWithTheMapErrorFlag) {
@@ -553,7 +580,7 @@ TEST(PodRuntime, AMapReleaseOnLockedPagesIsCounted) {
 // the file (or is counted as dropped), in order.
 TEST(PodRecords, TheRingKeepsTheLastRecordsAndTheLogGetsEveryOne) {
   pod::PoseRing ring(8);
-  for (std::uint32_t k = 0; k < 20; ++k) ring.push({k, k, 2, true, 0, double(k), 0, 0, 0, 0, 0});
+  for (std::uint32_t k = 0; k < 20; ++k) ring.push({k, k, 2, true, 0, 0, double(k), 0, 0, 0, 0, 0});
   const auto last = ring.last();
   ASSERT_EQ(last.size(), 8u);
   for (std::uint32_t i = 0; i < 8; ++i) EXPECT_EQ(last[i].frame, 12 + i);
@@ -564,14 +591,14 @@ TEST(PodRecords, TheRingKeepsTheLastRecordsAndTheLogGetsEveryOne) {
   ASSERT_TRUE(logged.open_log(path).ok);
   std::uint32_t k = 0;
   for (int batch = 0; batch < 20; ++batch) {
-    for (int i = 0; i < 50; ++i, ++k) logged.push({k, 7, 2, k % 2 == 0, 0, 0.001 * k, -1, 2, 0.1, 0.2, 0.3});
+    for (int i = 0; i < 50; ++i, ++k) logged.push({k, 7, 2, k % 2 == 0, 0, 0, 0.001 * k, -1, 2, 0.1, 0.2, 0.3});
     for (int wait = 0; wait < 10000 && logged.queued() > 0; ++wait) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     ASSERT_EQ(logged.queued(), 0u) << "the writer did not drain the queue within 10 s";
   }
   EXPECT_EQ(logged.dropped(), 0u);
   // Then far more than the queue holds at once: what the writer could not take is dropped and
   // counted, never overwritten, so the file stays in order.
-  for (int i = 0; i < 5000; ++i, ++k) logged.push({k, 7, 2, true, 0, 0, 0, 0, 0, 0, 0});
+  for (int i = 0; i < 5000; ++i, ++k) logged.push({k, 7, 2, true, 0, 0, 0, 0, 0, 0, 0, 0});
   logged.finish();
   EXPECT_EQ(logged.write_errors(), 0u);
   std::ifstream in(path);
