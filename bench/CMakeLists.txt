@@ -63,3 +63,7 @@ target_link_libraries(bench_frame_costs PRIVATE dub4_pod dub4_pipeline dub4_hal 
 # Loop closures along new experiences merged from pod journals (issue #10 figures).
 add_executable(bench_merge_closures bench_merge_closures.cpp)
 target_link_libraries(bench_merge_closures PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore dub4_warnings)
+
+# Compressed stereo logs: bytes per km per condition and decode time per stereo frame (issue #10).
+add_executable(bench_log_codec bench_log_codec.cpp)
+target_link_libraries(bench_log_codec PRIVATE dub4_sim dub4_hal dub4_core dub4_warnings)
