@@ -45,6 +45,8 @@ struct Options {
   bool json = false, timing = false, experiences = false, record_paths = false, lifelong = false, nvsn = false;
   int folds = 0;
   std::uint32_t start_node = 0;
+  std::uint64_t reference_experience = 0;
+  bool unbounded = false;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -111,6 +113,12 @@ dub4::cli::Command command(Options& o) {
            cli::value("--cross-validate", "K", "K folds of the logs, each against a map of the other folds (0: off)",
                       o.folds, 0, 1000),
            cli::value("--start-node", "N", "bundle node every traverse starts from", o.start_node, 0, UINT32_MAX),
+           cli::value("--reference-experience", "ID",
+                      "global accuracy's reference experience, a host id (0: the map's first)", o.reference_experience, 0,
+                      std::uint64_t(INT64_MAX)),
+           cli::flag("--no-deadline",
+                     "every round runs (comparison only; default: the pod's 1/16 s budget on the virtual clock)",
+                     o.unbounded),
            cli::value("--report", "FILE.html", "write the HTML report", o.report),
            cli::flag("--json", "print the figures as one JSON object on stdout", o.json),
            cli::flag("--timing", "include per-frame latency in the JSON", o.timing)},
@@ -167,6 +175,8 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
         s.nr = nr;
         s.policy = policy;
         s.start_node = o.start_node;
+        s.reference_experience = std::int64_t(o.reference_experience);
+        s.unbounded = o.unbounded;
         s.experiences = o.experiences;
         s.record_paths = o.record_paths;
         dub4::eval::TraverseResult t;
@@ -216,6 +226,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
         s.np = o.nps[0];
         s.nr = o.nrs[0];
         s.policy = o.policies[0];
+        s.unbounded = o.unbounded;
         dub4::eval::TraverseResult t;
         dub4::host::ProgressReporter progress("N-vs-N: map " + m.map_names[i] + ", live " + m.live_names[j], "frames");
         s.progress = [&progress](int done, int total) { progress.update(done, total); };
@@ -272,8 +283,7 @@ int main(int argc, char** argv) {
   }
   std::string error;
   if (!dub4::cli::parse(cmd, argc - 1, argv + 1, error) || !check(o, error)) {
-    std::fprintf(stderr, "%s\n(dub4-eval --help lists the options)\n", error.c_str());
-    return 2;
+    return dub4::cli::usage_error(error, &cmd, "dub4-eval");
   }
   dub4::eval::EvalReport report;
   report.title = o.nvsn ? "dub4 N-vs-N evaluation"

@@ -2,6 +2,8 @@
 // deterministic: keys in a fixed order, numbers as %.6g, non-finite numbers as null, no timestamps.
 #include "tools/eval/eval_report.h"
 
+#include "core/localise/open_loop.h"
+
 #include <cmath>
 #include <cstdio>
 
@@ -9,12 +11,7 @@
 
 namespace dub4::eval {
 
-double p_fail(const TraverseResult& t, double X) {
-  if (!(t.length_m > 0)) return 0;
-  double sum = 0;
-  for (double d : t.open_loop_m) sum += d > X ? d : 0;
-  return sum / t.length_m;
-}
+double p_fail(const TraverseResult& t, double X) { return p_open_loop(t.open_loop_m, t.length_m, X); }
 
 namespace {
 
@@ -96,6 +93,8 @@ std::string traverse_json(const TraverseResult& t, bool include_timing) {
   w.integer("localised_frames", t.localised_frames);
   w.integer("attempts", t.attempts);
   w.integer("new_experiences", t.new_experiences);
+  w.integer("experiences_dropped", t.experiences_dropped);
+  w.integer("deadline_frames", t.deadline_frames);
   // The d_i are per stretch, not per frame, and let a script recompute P(x > X) for any X.
   w.raw("open_loop_m", number_array(t.open_loop_m));
   if (include_timing) {

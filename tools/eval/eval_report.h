@@ -29,6 +29,8 @@ struct TraverseResult {
   int frames_without_reference = 0;     // frames left out of the global RMS: no reference node reachable
   std::int64_t reference_experience = 0;  // host id of the reference experience
   int frames = 0, localised_frames = 0, attempts = 0, new_experiences = 0;
+  int deadline_frames = 0;       // frames whose rounds the budget cut short (virtual clock: the pod's budget)
+  int experiences_dropped = 0;   // experiences the pod's journal could not hold (its capacity)
   double latency_ms_median = 0, latency_ms_p99 = 0;  // per-frame localisation time on this machine
 };
 

@@ -24,6 +24,17 @@ namespace {
 
 using mapstore::Result;
 
+// The log an experience was recorded from, for its ground truth: a built experience names its log
+// directory; one this evaluation's pod journal brought home names the journal's pod, which the
+// evaluation calls "dub4-eval:LOG" (mapstore/journal_merge: "pod ID journal UUID experience N").
+constexpr const char* kEvalPod = "dub4-eval:";
+std::string log_of(const std::string& source) {
+  const std::string pod = std::string("pod ") + kEvalPod;
+  if (source.rfind(pod, 0) != 0) return source.substr(0, source.find('#'));
+  const std::size_t end = source.rfind(" journal ");
+  return end == std::string::npos || end < pod.size() ? source : source.substr(pod.size(), end - pod.size());
+}
+
 // Ground truth of every map node: T_world_node from its own experience's log at the node's time.
 Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3d>& out,
                          std::vector<std::int64_t>& node_experience) {
@@ -33,8 +44,7 @@ Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3
   if (auto r = db.nodes(nodes); !r) return r;
   std::map<std::int64_t, std::unique_ptr<hal::StereoLogReader>> logs;
   for (const auto& e : exps) {
-    // Experiences recorded by the experience policy name their log as "DIR#...".
-    const std::string dir = e.source.substr(0, e.source.find('#'));
+    const std::string dir = log_of(e.source);
     auto log = std::make_unique<hal::StereoLogReader>();
     if (auto st = hal::StereoLogReader::open(dir, *log); !st || !log->has_ground_truth())
       return Result::error("ground truth of experience " + std::to_string(e.id) + " (" + dir + "): " +
@@ -112,7 +122,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     journal = std::make_unique<journal::PodJournal>(jc);
     journal_path = journal_scratch_path();
     remove_journal(journal_path);
-    if (auto st = journal->open(journal_path, bundle.header().map_revision, calib_hash(c), "dub4-eval"); !st)
+    if (auto st = journal->open(journal_path, bundle.header().map_revision, calib_hash(c), kEvalPod + log_dir); !st)
       return Result::error("journal " + journal_path + ": " + st.message);
     // Paths only: every failed stretch is bridged, none becomes an experience.
     const double min_m = set.experiences ? set.pod.min_experience_m : std::numeric_limits<double>::infinity();

@@ -34,14 +34,13 @@ double total_length(const TraverseSet& ts) {
 
 }  // namespace
 
+// Pooled over traverses: sum of every d_i > X over the summed y, i.e. each traverse's P weighted by its y.
 double pooled_p_fail(const TraverseSet& ts, double X) {
   const double y = total_length(ts);
   if (y <= 0) return 0;
   double sum = 0;
-  for (const TraverseResult* t : ts) {
-    if (t->length_m <= 0) continue;  // a run with no y adds no d_i either (p_fail treats it as 0)
-    for (double d : t->open_loop_m) sum += d > X ? d : 0;
-  }
+  for (const TraverseResult* t : ts)
+    if (t->length_m > 0) sum += p_fail(*t, X) * t->length_m;  // a run with no y adds no d_i either
   return sum / y;
 }
 
@@ -73,31 +72,26 @@ double pooled_global_rms(const TraverseSet& ts, double TraverseResult::*field) {
                   std::nan(""));
 }
 
+// P(x > X) for X from 0 to x_max, as steps: at each distinct stretch length x the curve drops from
+// P(x > previous length) to P(x > x). Every value is pooled_p_fail's (core/localise/open_loop.h).
 std::vector<svg::Point> p_fail_curve(const TraverseSet& ts, double x_max) {
-  const double y = total_length(ts);
   std::vector<double> d;
   for (const TraverseResult* t : ts) {
     if (t->length_m <= 0) continue;
-    for (double di : t->open_loop_m) {
+    for (double di : t->open_loop_m)
       if (di > 0 && std::isfinite(di)) d.push_back(di);
-    }
   }
   std::sort(d.begin(), d.end());
-  // Suffix sums: above[i] = d[i] + ... + d[n-1], so P just after a drop is exact (no running
-  // subtraction that could end slightly below zero).
-  std::vector<double> above(d.size() + 1, 0.0);
-  for (std::size_t i = d.size(); i-- > 0;) above[i] = above[i + 1] + d[i];
-  auto p = [&](std::size_t first_above) { return y > 0 ? above[first_above] / y : 0.0; };
-
-  std::vector<svg::Point> pts{{0, p(0)}};
-  std::size_t i = 0;
-  while (i < d.size() && d[i] <= x_max) {
-    const double x = d[i];
-    pts.push_back({x, p(i)});
-    while (i < d.size() && d[i] == x) ++i;
-    pts.push_back({x, p(i)});
+  d.erase(std::unique(d.begin(), d.end()), d.end());
+  double prev = 0;
+  std::vector<svg::Point> pts{{0, pooled_p_fail(ts, 0)}};
+  for (double x : d) {
+    if (x > x_max) break;
+    pts.push_back({x, pooled_p_fail(ts, prev)});
+    pts.push_back({x, pooled_p_fail(ts, x)});
+    prev = x;
   }
-  pts.push_back({x_max, p(i)});
+  pts.push_back({x_max, pooled_p_fail(ts, prev)});
   return pts;
 }
 
