@@ -62,10 +62,7 @@ int demo_command(int argc, char** argv) {
     std::printf("%s", cli::help(c).c_str());
     return 0;
   }
-  if (std::string error; !cli::parse(c, argc, argv, error)) {
-    std::fprintf(stderr, "%s\n(dub4 demo --help lists the options)\n", error.c_str());
-    return 2;
-  }
+  if (std::string error; !cli::parse(c, argc, argv, error)) return cli::usage_error(error, &c, "dub4");
   const bool json = f.json;
   const double length = f.length_m;
   const std::string& cache = f.cache;

@@ -20,9 +20,8 @@ std::string full_help() {
   return dub4::cli::help("dub4", "The dub4 pod: stereo camera in, pose out on CAN.", {&run, &demo, &bench});
 }
 
-int usage_error(const std::string& what) {
-  std::fprintf(stderr, "%s\n(dub4 --help lists the commands and their options)\n", what.c_str());
-  return 2;
+int usage_error(const std::string& what, const dub4::cli::Command* c = nullptr) {
+  return dub4::cli::usage_error(what, c, "dub4");
 }
 
 }  // namespace
@@ -44,7 +43,11 @@ int main(int argc, char** argv) {
   dub4::pod::PodOptions o;
   bool json = false;
   std::string error;
-  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error)) return usage_error("dub4 run: " + error);
+  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error)) {
+    dub4::pod::RunFlags r;
+    const dub4::cli::Command run = dub4::pod::run_flags(r);
+    return usage_error(error.rfind("dub4 run: ", 0) == 0 ? error : "dub4 run: " + error, &run);
+  }
   dub4::pod::RunSummary summary;
   const int rc = dub4::pod::run_pod(o, summary);
   if (rc == 0) dub4::pod::print_run_summary(summary, json);

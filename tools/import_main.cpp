@@ -45,10 +45,7 @@ cli::Command euroc_command(Options& o) {
                          o);
 }
 
-int usage_error(const std::string& what) {
-  std::fprintf(stderr, "%s\n(dub4-import --help lists the sources and their options)\n", what.c_str());
-  return 2;
-}
+int usage_error(const std::string& what, const cli::Command* c = nullptr) { return cli::usage_error(what, c, "dub4-import"); }
 
 }  // namespace
 
@@ -66,7 +63,7 @@ int main(int argc, char** argv) {
     std::printf("%s", cli::help(*c).c_str());
     return 0;
   }
-  if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error);
+  if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error, c);
   dub4::host::ProgressReporter progress("import " + source + " " + o.in, "frames");
   const auto report = [&progress](int done, int total) { progress.update(done, total); };
   dub4::hal::Status status;

@@ -244,10 +244,7 @@ int merge(const std::string& journal, const std::string& map_path, const std::st
   return 0;
 }
 
-int usage_error(const std::string& what) {
-  std::fprintf(stderr, "%s\n(dub4-map --help lists the commands and their options)\n", what.c_str());
-  return 2;
-}
+int usage_error(const std::string& what, const cli::Command* c = nullptr) { return cli::usage_error(what, c, "dub4-map"); }
 
 }  // namespace
 
@@ -270,7 +267,7 @@ int main(int argc, char** argv) {
     std::printf("%s", cli::help(*c).c_str());
     return 0;
   }
-  if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error);
+  if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error, c);
   if (name == "build") return build(o.inputs, o.map);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);

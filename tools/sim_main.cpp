@@ -64,10 +64,7 @@ std::string full_help() {
   return cli::help(kProgram, kSummary, {&a, &b, &c});
 }
 
-int usage_error(const std::string& what) {
-  std::fprintf(stderr, "%s\n(dub4-sim --help lists the commands and their options)\n", what.c_str());
-  return 2;
-}
+int usage_error(const std::string& what, const cli::Command* c = nullptr) { return cli::usage_error(what, c, kProgram); }
 
 int cmd_render(int argc, char** argv) {
   dub4::sim::RenderRequest r;
@@ -78,7 +75,7 @@ int cmd_render(int argc, char** argv) {
     return 0;
   }
   std::string error;
-  if (!cli::parse(c, argc, argv, error)) return usage_error(error);
+  if (!cli::parse(c, argc, argv, error)) return usage_error(error, &c);
   const std::string dir = std::filesystem::path(r.out_dir).filename().string();
   dub4::host::ProgressReporter progress("render " + (dir.empty() ? r.condition : dir), "frames", 0,
                                         quiet ? dub4::host::ProgressStyle::Off : dub4::host::progress_style());
@@ -110,7 +107,7 @@ int cmd_contact_sheet(int argc, char** argv) {
     return 0;
   }
   std::string error;
-  if (!cli::parse(c, argc, argv, error)) return usage_error(error);
+  if (!cli::parse(c, argc, argv, error)) return usage_error(error, &c);
   const auto st = dub4::sim::write_contact_sheet(out, wp, places);
   if (!st) {
     std::fprintf(stderr, "dub4-sim: %s\n", st.message);
@@ -135,7 +132,7 @@ int main(int argc, char** argv) {
       std::printf("%s", cli::help(c).c_str());
       return 0;
     }
-    if (std::string error; !cli::parse(c, argc - 2, argv + 2, error)) return usage_error(error);
+    if (std::string error; !cli::parse(c, argc - 2, argv + 2, error)) return usage_error(error, &c);
     for (const auto& c : dub4::sim::conditions()) std::printf("%-16s %s\n", c.name.c_str(), c.description.c_str());
     return 0;
   }

@@ -79,10 +79,8 @@ int main(int argc, char** argv) {
     std::printf("%s", dub4::cli::help(cmd).c_str());
     return 0;
   }
-  if (std::string error; !dub4::cli::parse(cmd, argc - 1, argv + 1, error)) {
-    std::fprintf(stderr, "%s\n(dub4-vo --help lists the options)\n", error.c_str());
-    return 2;
-  }
+  if (std::string error; !dub4::cli::parse(cmd, argc - 1, argv + 1, error))
+    return dub4::cli::usage_error(error, &cmd, "dub4-vo");
   const std::string& log_dir = opt.log_dir;
   const std::string& out = opt.out;
   const bool json = opt.json;

@@ -213,6 +213,22 @@ bool parse(const Command& c, int argc, char** argv, std::string& error) {
   return true;
 }
 
+int usage_error(const std::string& error, const Command* c, const std::string& program) {
+  std::string out = error;
+  out += "\n\n";
+  if (c) {
+    out += help(*c);
+  } else {
+    out += "usage: ";
+    out += program;
+    out += " COMMAND [options]; ";
+    out += program;
+    out += " --help lists the commands and their options\n";
+  }
+  std::fputs(out.c_str(), stderr);
+  return 2;
+}
+
 namespace {
 
 std::string flag_lines(const Command& c) {

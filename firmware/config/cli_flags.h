@@ -72,6 +72,9 @@ std::string format_number(double v);
 // "--help"/"-h" is not handled here: callers check wants_help first.
 bool parse(const Command& c, int argc, char** argv, std::string& error);
 bool wants_help(int argc, char** argv);
+// A refused command line: the error, then the command's help (c) or where to find it (c null:
+// "usage: PROGRAM COMMAND [options]; PROGRAM --help lists ..."), on stderr. Returns 2, the exit status.
+int usage_error(const std::string& error, const Command* c, const std::string& program);
 
 // "usage: NAME [flags] POSITIONALS", the summary, then one line per flag:
 //   "  --length METRES      metres of the route to render (default: 1000)"
