@@ -17,10 +17,12 @@
 namespace dub4::runtime {
 
 // Modelled costs in microseconds, fitted to this project's own timings (bench_frame_costs): VO per
-// frame, and one localisation attempt as a function of the features it matches.
+// frame, and one localisation attempt as a function of the features it matches. Measured on a held-out
+// 1 km log against the 2-experience map, one core, rounded least-squares fits (docs/BENCHMARKS.md,
+// "Issue #10: cost model").
 struct CostModel {
-  double vo_us = 3500, vo_per_feature_us = 0;
-  double attempt_us = 250, attempt_per_live_us = 0.6, attempt_per_landmark_us = 0.6;
+  double vo_us = 2000, vo_per_feature_us = 11;
+  double attempt_us = 0, attempt_per_live_us = 0.4, attempt_per_landmark_us = 0.75;
 };
 
 class FrameClock {
