@@ -122,7 +122,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     journal = std::make_unique<journal::PodJournal>(jc);
     journal_path = journal_scratch_path();
     remove_journal(journal_path);
-    if (auto st = journal->open(journal_path, bundle.header().map_revision, calib_hash(c), kEvalPod + log_dir); !st)
+    if (auto st = journal->open(journal_path, bundle.header().map_revision, c, kEvalPod + log_dir); !st)
       return Result::error("journal " + journal_path + ": " + st.message);
     // Paths only: every failed stretch is bridged, none becomes an experience.
     const double min_m = set.experiences ? set.pod.min_experience_m : std::numeric_limits<double>::infinity();
