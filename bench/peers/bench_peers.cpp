@@ -592,8 +592,8 @@ int main(int argc, char** argv) {
   const Eigen::Isometry3d offset3 = pose_from_delta(0.05 * u3, -0.05 * u3, 0.05 * u3, kDegree * u3, -kDegree * u3, kDegree * u3);
   const Eigen::Isometry3d start3 = offset3 * truth3;
   SolverConfig gn_cfg;
-  gn_cfg.sigma_px[int(FeatureType::Brief)] = noise_px;  // the true noise: costs in Mahalanobis units
-  const double k3 = gn_cfg.huber_k[int(FeatureType::Brief)], sigma3 = gn_cfg.sigma_px[int(FeatureType::Brief)];
+  gn_cfg.sigma_px[int(FeatureType::BriefGray)] = noise_px;  // the true noise: costs in Mahalanobis units
+  const double k3 = gn_cfg.huber_k[int(FeatureType::BriefGray)], sigma3 = gn_cfg.sigma_px[int(FeatureType::BriefGray)];
   const int gn_runs = 1000;
 
   // Ceres: the problem is built once (its construction is timed separately), the parameters reset to

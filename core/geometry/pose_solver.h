@@ -16,8 +16,11 @@ namespace dub4 {
 struct SolverConfig {
   int max_iterations = 15;
   // Huber threshold on the pixel error norm per FeatureType; weight 1 below it, k/|e| above it.
-  double huber_k[kFeatureTypeCount] = {1.5, 1.5, 3.0};   // px
-  double sigma_px[kFeatureTypeCount] = {1.0, 1.0, 4.0};  // isotropic measurement noise, P_C = sigma^2 I
+  // Per FeatureType (brief-gray, brief-inv, surf-gray, surf-inv, patch); a cue's weight in the joint
+  // solve is 1 / sigma^2. SURF's blob centres are interpolated over scale, so they sit less exactly
+  // than a corner; the invariant image is noisier than the grayscale one in dark regions.
+  double huber_k[kFeatureTypeCount] = {1.5, 1.5, 2.0, 2.0, 3.0};    // px
+  double sigma_px[kFeatureTypeCount] = {1.0, 1.2, 1.5, 1.5, 4.0};  // isotropic measurement noise, P_C = sigma^2 I
   double step_tolerance = 1e-6;                          // converged when |Delta| falls below this (1 um, 1 urad)
   double inlier_threshold_px = 3.0;                      // for the reported inlier count, RMS and mask
   int min_associations = 6;

@@ -11,7 +11,7 @@ namespace dub4 {
 
 struct MapLandmark {
   Eigen::Vector4f X = Eigen::Vector4f(0, 0, 0, 1);
-  FeatureType type = FeatureType::Brief;
+  FeatureType type = FeatureType::BriefGray;
   Descriptor256 descriptor;
 };
 

@@ -16,7 +16,7 @@ namespace dub4 {
 
 struct LiveFeature {
   Eigen::Vector2f uv = Eigen::Vector2f::Zero();  // live left image, pixels
-  FeatureType type = FeatureType::Brief;
+  FeatureType type = FeatureType::BriefGray;
   Descriptor256 descriptor;
 };
 

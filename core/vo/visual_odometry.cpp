@@ -175,7 +175,7 @@ int VisualOdometry::associate(const Frame& prev, const Frame& live, const Eigen:
     Association a;
     a.uv = Eigen::Vector2d(live.keypoints[i].x, live.keypoints[i].y);
     a.X = prev.landmark[std::size_t(j)];
-    a.type = FeatureType::Brief;
+    a.type = FeatureType::BriefGray;
     assoc_.push_back(a);
     assoc_live_.push_back(int(i));
     assoc_prev_.push_back(j);

@@ -85,7 +85,7 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
   int n = 0;
   for (std::size_t k = 0; k < f.count && std::size_t(n) < live_.size(); ++k)
     if (f.has_descriptor[k])
-      live_[std::size_t(n++)] = {Eigen::Vector2f(f.keypoints[k].x, f.keypoints[k].y), FeatureType::Brief, f.descriptors[k]};
+      live_[std::size_t(n++)] = {Eigen::Vector2f(f.keypoints[k].x, f.keypoints[k].y), FeatureType::BriefGray, f.descriptors[k]};
   out_.node_before = loc_->current_node();
   out_.T_before = loc_->T_node_robot() * out_.motion.inverse();
   out_.cov_before = propagate_pose_covariance(loc_->covariance(), out_.motion, out_.motion_cov);  // as begin_frame will

@@ -77,7 +77,7 @@ inline std::vector<Association> make_scene(std::mt19937& rng, const MonoCamera& 
       a.X << w * (T_ref_camera * (uniform(rng, o.min_depth, o.max_depth) * ray)), w;
     }
     const bool patch = uniform(rng, 0, 1) < o.fraction_patch;
-    a.type = patch ? FeatureType::Patch : FeatureType::Brief;
+    a.type = patch ? FeatureType::Patch : FeatureType::BriefGray;
     const double sigma = o.noise_px * (patch ? o.patch_noise_scale : 1);
     a.uv = uv + sigma * Eigen::Vector2d(noise(rng), noise(rng));
     out.push_back(a);

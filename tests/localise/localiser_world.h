@@ -56,7 +56,7 @@ struct LandmarkWorld {
         if (p.norm() > 45 || !project_to_image(cam, cam.T_camera_vehicle * p, uv) || uv.x() < 0 || uv.y() < 0 ||
             uv.x() >= 640 || uv.y() >= 480)
           continue;
-        lms.push_back({Eigen::Vector4f(float(p.x()), float(p.y()), float(p.z()), 1.f), FeatureType::Brief,
+        lms.push_back({Eigen::Vector4f(float(p.x()), float(p.y()), float(p.z()), 1.f), FeatureType::BriefGray,
                        scrambled(descriptors[k], cond)});
       }
       node_landmarks.push_back(std::move(lms));
