@@ -55,7 +55,7 @@ bool write_bundle(const std::string& path, int nodes) {
   for (std::uint32_t n = 0; n < g.T_world_node.size(); ++n) {
     for (auto& l : lms) {
       l.X = Eigen::Vector4f(depth(rng), side(rng), up(rng), 1);
-      for (auto& b : l.descriptor.bits) b = rng();
+      for (auto& b : l.descriptor.brief.bits) b = rng();
     }
     if (auto r = w.add_node(n / g.nodes_per_experience, n % g.nodes_per_experience, lms.data(), lms.size()); !r) {
       std::fprintf(stderr, "%s\n", r.message.c_str());

@@ -15,12 +15,22 @@ std::uint16_t get16(const std::uint8_t* p) {
 std::int16_t quantise(float v) { return std::int16_t(std::lround(std::clamp(v, -32767.f, 32767.f))); }
 }  // namespace
 
-bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, std::uint8_t* out) {
+std::size_t record_bytes(const std::uint16_t (&by_type)[kFeatureTypeCount]) {
+  std::size_t n = 0, desc = 0;
+  for (int t = 0; t < kFeatureTypeCount; ++t) {
+    n += by_type[t];
+    desc += std::size_t(by_type[t]) * stored_descriptor_bytes(FeatureType(t));
+  }
+  return kRecordFixedBytes + (n + 7) / 8 + 6 * n + desc;
+}
+
+bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, std::uint8_t* out, std::size_t& bytes) {
+  bytes = 0;
   if (n > kMaxLandmarksPerNode) return false;
-  std::uint16_t by_type[3] = {0, 0, 0};
+  std::uint16_t by_type[kFeatureTypeCount] = {};
   float extent = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    if (!lms[k].X.allFinite() || int(lms[k].type) >= 3) return false;
+    if (!lms[k].X.allFinite() || int(lms[k].type) >= kPointCueCount) return false;
     if (k > 0 && lms[k].type < lms[k - 1].type) return false;
     ++by_type[int(lms[k].type)];
     if (lms[k].X.w() != 0) extent = std::max(extent, (lms[k].X.head<3>() / lms[k].X.w()).cwiseAbs().maxCoeff());
@@ -28,8 +38,8 @@ bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, st
   const float scale = std::max(extent / 32767.f, 1e-6f);
   std::memcpy(out, &node, 4);
   put16(out + 4, std::uint16_t(n));
-  for (int t = 0; t < 3; ++t) put16(out + 6 + 2 * t, by_type[t]);
-  std::memcpy(out + 12, &scale, 4);
+  for (int t = 0; t < kFeatureTypeCount; ++t) put16(out + 6 + 2 * t, by_type[t]);
+  std::memcpy(out + 16, &scale, 4);
   std::uint8_t* inf = out + kRecordFixedBytes;
   std::memset(inf, 0, (n + 7) / 8);
   std::uint8_t* xyz = inf + (n + 7) / 8;
@@ -48,8 +58,10 @@ bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, st
       const std::int16_t v = quantise(q[i]);
       std::memcpy(xyz + 6 * k + 2 * i, &v, 2);
     }
-    std::memcpy(desc + kDescriptorBytes * k, lms[k].descriptor.bits.data(), kDescriptorBytes);
+    store_descriptor(lms[k].type, lms[k].descriptor, desc);
+    desc += stored_descriptor_bytes(lms[k].type);
   }
+  bytes = std::size_t(desc - out);
   return true;
 }
 
@@ -61,27 +73,30 @@ bool decode_record(const std::uint8_t* rec, std::size_t bytes, std::uint32_t exp
   std::memcpy(&node, rec, 4);
   const std::size_t count = get16(rec + 4);
   if (node != expected_node) return why = "record belongs to another node", false;
-  if (record_bytes(count) != bytes) return why = "record size does not match its landmark count", false;
-  if (count > capacity) return why = "node has more landmarks than the cache slot holds", false;
+  std::uint16_t by_type[kFeatureTypeCount];
   std::size_t type_total = 0;
-  for (int t = 0; t < 3; ++t) type_total += get16(rec + 6 + 2 * t);
+  for (int t = 0; t < kFeatureTypeCount; ++t) type_total += by_type[t] = get16(rec + 6 + 2 * t);
   if (type_total != count) return why = "feature-type counts do not add up", false;
+  if (by_type[int(FeatureType::Patch)] != 0) return why = "record holds landmarks of a type without a point descriptor", false;
+  if (record_bytes(by_type) != bytes) return why = "record size does not match its landmark counts", false;
+  if (count > capacity) return why = "node has more landmarks than the cache slot holds", false;
   float scale;
-  std::memcpy(&scale, rec + 12, 4);
+  std::memcpy(&scale, rec + 16, 4);
   if (!(scale > 0) || !std::isfinite(scale)) return why = "bad quantisation scale", false;
   const std::uint8_t* inf = rec + kRecordFixedBytes;
   const std::uint8_t* xyz = inf + (count + 7) / 8;
   const std::uint8_t* desc = xyz + 6 * count;
   std::size_t k = 0;
-  for (int t = 0; t < 3; ++t)
-    for (std::size_t m = get16(rec + 6 + 2 * t); m > 0; --m, ++k) {
+  for (int t = 0; t < kFeatureTypeCount; ++t)
+    for (std::size_t m = by_type[t]; m > 0; --m, ++k) {
       std::int16_t q[3];
       std::memcpy(q, xyz + 6 * k, 6);
       const bool at_infinity = inf[k / 8] >> (k % 8) & 1u;
       const float s = at_infinity ? 1.f / 32767.f : scale;
       out[k].X = Eigen::Vector4f(q[0] * s, q[1] * s, q[2] * s, at_infinity ? 0.f : 1.f);
       out[k].type = FeatureType(t);
-      std::memcpy(out[k].descriptor.bits.data(), desc + kDescriptorBytes * k, kDescriptorBytes);
+      load_descriptor(FeatureType(t), desc, out[k].descriptor);
+      desc += stored_descriptor_bytes(FeatureType(t));
     }
   n = count;
   return true;

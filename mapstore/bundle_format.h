@@ -13,8 +13,9 @@ namespace dub4::mapstore::bundle {
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the bundle is read in place on little-endian hosts");
 
 constexpr char kMagic[8] = {'D', 'U', 'B', '4', 'M', 'A', 'P', '\x1a'};
-constexpr std::uint16_t kFormatVersion = 1;
-constexpr std::size_t kDescriptorBytes = 32;
+// 2: every point cue (node records carry SURF's 64-byte descriptors and five per-type counts).
+// Version 1 bundles (BRIEF-gray only) are refused: re-export them from the host map.
+constexpr std::uint16_t kFormatVersion = 2;
 constexpr std::uint32_t kMaxLandmarksPerNode = 65535;
 
 struct Header {
@@ -56,18 +57,23 @@ struct PathEdge {
 };
 static_assert(sizeof(PathEdge) == 12, "bundle path edge layout");
 
-// Node record: u32 node | u16 count | u16 count_by_type[3] | f32 scale (metres per unit) |
-// u8 at_infinity[(count + 7) / 8] (bit k: landmark k has w = 0) | i16 xyz[count][3] | u8 descriptor[count][32].
-// Landmarks are ordered by feature type. Finite points are stored as round(p / scale), scale the
-// largest coordinate over 32767; points at infinity as their unit direction times 32767.
-constexpr std::size_t kRecordFixedBytes = 16;
-constexpr std::size_t record_bytes(std::size_t count) {
-  return kRecordFixedBytes + (count + 7) / 8 + count * (6 + kDescriptorBytes);
+// Node record: u32 node | u16 count | u16 count_by_type[5] | f32 scale (metres per unit) |
+// u8 at_infinity[(count + 7) / 8] (bit k: landmark k has w = 0) | i16 xyz[count][3] | descriptors,
+// each stored_descriptor_bytes(type) long (32 for BRIEF, 64 for SURF). Landmarks are ordered by
+// feature type. Finite points are stored as round(p / scale), scale the largest coordinate over 32767;
+// points at infinity as their unit direction times 32767.
+constexpr std::size_t kRecordFixedBytes = 20;
+// The exact size of a record with these per-type counts.
+std::size_t record_bytes(const std::uint16_t (&count_by_type)[kFeatureTypeCount]);
+// The largest record of `count` landmarks, whatever their types: sizes read buffers.
+constexpr std::size_t max_record_bytes(std::size_t count) {
+  return kRecordFixedBytes + (count + 7) / 8 + count * (6 + kMaxStoredDescriptorBytes);
 }
 
-// Encodes into out (record_bytes(n) long); false if n is too large or a position is not finite.
+// Encodes into out (at least max_record_bytes(n) long) and sets `bytes` to the record's size; false if
+// n is too large, a type is not a point cue, or a position is not finite.
 // Landmarks must already be ordered by type.
-bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, std::uint8_t* out);
+bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, std::uint8_t* out, std::size_t& bytes);
 // Decodes a record checked by the caller's CRC; false (with a reason) if its contents are inconsistent.
 bool decode_record(const std::uint8_t* rec, std::size_t bytes, std::uint32_t expected_node, MapLandmark* out,
                    std::size_t capacity, std::size_t& n, const char*& why);

@@ -59,10 +59,12 @@ Result BundleWriter::add_node(std::uint32_t experience, std::uint32_t sequence, 
   if (n > bundle::kMaxLandmarksPerNode) return fail("node " + std::to_string(table_.size()) + " has too many landmarks");
   sorted_.assign(lms, lms + n);
   std::stable_sort(sorted_.begin(), sorted_.end(), [](const MapLandmark& a, const MapLandmark& b) { return a.type < b.type; });
-  record_.resize(bundle::record_bytes(n));
+  record_.resize(bundle::max_record_bytes(n));
   const std::uint32_t index = std::uint32_t(table_.size());
-  if (!bundle::encode_record(index, sorted_.data(), n, record_.data()))
+  std::size_t bytes = 0;
+  if (!bundle::encode_record(index, sorted_.data(), n, record_.data(), bytes))
     return fail("node " + std::to_string(index) + " has a landmark that is not finite or of an unknown type");
+  record_.resize(bytes);
   bundle::NodeEntry e{pos_, std::uint32_t(record_.size()), crc32(record_.data(), record_.size()), experience, sequence};
   table_.push_back(e);
   header_.max_node_landmarks = std::max(header_.max_node_landmarks, std::uint32_t(n));

@@ -8,8 +8,8 @@
 namespace dub4::mapstore {
 namespace {
 
-constexpr std::uint16_t kVersion = 1;
-constexpr std::size_t kHeader = 12, kEntry = 16 + 4 + 32, kTrailer = 4;
+constexpr std::uint16_t kVersion = 2;
+constexpr std::size_t kHeader = 12, kEntryFixed = 16 + 4, kEntryV1 = kEntryFixed + 32, kTrailer = 4;
 
 // Explicit little-endian (de)serialisation, so the blob is the same on every host.
 std::uint32_t get_u32(const std::uint8_t* p) {
@@ -24,10 +24,20 @@ float get_f32(const std::uint8_t* p) {
 
 }  // namespace
 
-std::size_t landmark_blob_size(std::size_t count) { return kHeader + count * kEntry + kTrailer; }
+std::size_t landmark_blob_size(const StoredLandmark* lms, std::size_t count) {
+  std::size_t n = kHeader + kTrailer;
+  for (std::size_t k = 0; k < count; ++k) n += kEntryFixed + stored_descriptor_bytes(lms[k].type);
+  return n;
+}
+
+std::size_t max_landmark_blob_size(std::size_t count) {
+  return kHeader + count * (kEntryFixed + kMaxStoredDescriptorBytes) + kTrailer;
+}
 
 std::size_t encode_landmarks(const StoredLandmark* lms, std::size_t count, std::uint8_t* out, std::size_t capacity) {
-  const std::size_t size = landmark_blob_size(count);
+  for (std::size_t k = 0; k < count; ++k)
+    if (int(lms[k].type) >= kPointCueCount) return 0;
+  const std::size_t size = landmark_blob_size(lms, count);
   if (capacity < size) return 0;
   std::uint8_t* b = out;
   const auto put_u32 = [&b](std::uint32_t v) {
@@ -44,16 +54,16 @@ std::size_t encode_landmarks(const StoredLandmark* lms, std::size_t count, std::
       put_u32(v);
     }
     *b++ = std::uint8_t(l.type), *b++ = 0, *b++ = 0, *b++ = 0;
-    for (std::uint64_t w : l.descriptor.bits)
-      for (int i = 0; i < 8; ++i) *b++ = std::uint8_t(w >> (8 * i));
+    store_descriptor(l.type, l.descriptor, b);
+    b += stored_descriptor_bytes(l.type);
   }
   put_u32(crc32(out, size - kTrailer));
   return size;
 }
 
 std::vector<std::uint8_t> encode_landmarks(const std::vector<StoredLandmark>& lms) {
-  std::vector<std::uint8_t> b(landmark_blob_size(lms.size()));
-  encode_landmarks(lms.data(), lms.size(), b.data(), b.size());
+  std::vector<std::uint8_t> b(landmark_blob_size(lms.data(), lms.size()));
+  if (!encode_landmarks(lms.data(), lms.size(), b.data(), b.size())) b.clear();
   return b;
 }
 
@@ -62,23 +72,28 @@ std::string decode_landmarks(const std::uint8_t* p, std::size_t size, std::vecto
   if (size < kHeader + kTrailer) return "landmark blob too short";
   if (std::memcmp(p, "DLMK", 4) != 0) return "landmark blob: bad magic";
   const unsigned version = unsigned(p[4]) | unsigned(p[5]) << 8;
-  if (version != kVersion) return "landmark blob: unsupported version " + std::to_string(version);
+  if (version != 1 && version != kVersion) return "landmark blob: unsupported version " + std::to_string(version);
   const std::uint32_t count = get_u32(p + 8);
-  if (size != kHeader + std::size_t(count) * kEntry + kTrailer)
-    return "landmark blob: size " + std::to_string(size) + " does not match " + std::to_string(count) + " landmarks";
+  const std::string mismatch = "landmark blob: size " + std::to_string(size) + " does not match " + std::to_string(count) + " landmarks";
+  if (version == 1 ? size != kHeader + std::size_t(count) * kEntryV1 + kTrailer
+                   : size < kHeader + std::size_t(count) * (kEntryFixed + sizeof(Descriptor256)) + kTrailer)
+    return mismatch;
   if (crc32(p, size - kTrailer) != get_u32(p + size - kTrailer)) return "landmark blob: checksum mismatch";
   out.resize(count);
   const std::uint8_t* q = p + kHeader;
-  for (std::uint32_t k = 0; k < count; ++k, q += kEntry) {
+  const std::uint8_t* end = p + size - kTrailer;
+  for (std::uint32_t k = 0; k < count; ++k) {
+    if (std::size_t(end - q) < kEntryFixed) return mismatch;
     for (int i = 0; i < 4; ++i) out[k].X[i] = get_f32(q + 4 * i);
-    if (q[16] >= kFeatureTypeCount) return "landmark blob: unknown feature type";
+    // Version 1 knew BRIEF only: every entry holds a 32-byte descriptor.
+    if (q[16] >= kPointCueCount || (version == 1 && q[16] != 0)) return "landmark blob: unknown feature type";
     out[k].type = FeatureType(q[16]);
-    for (int w = 0; w < 4; ++w) {
-      std::uint64_t v = 0;
-      for (int i = 0; i < 8; ++i) v |= std::uint64_t(q[20 + 8 * w + i]) << (8 * i);
-      out[k].descriptor.bits[std::size_t(w)] = v;
-    }
+    const std::size_t d = version == 1 ? 32 : stored_descriptor_bytes(out[k].type);
+    if (std::size_t(end - q) < kEntryFixed + d) return mismatch;
+    load_descriptor(out[k].type, q + kEntryFixed, out[k].descriptor);
+    q += kEntryFixed + d;
   }
+  if (q != end) return mismatch;
   return "";
 }
 

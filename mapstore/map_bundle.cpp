@@ -60,7 +60,7 @@ MapBundle::MapBundle(const BundleCapacity& c)
       landmarks_(std::size_t(c.cache_nodes) * c.max_landmarks_per_node),
       slots_(c.cache_nodes),
       index_(c.cache_nodes),
-      record_(bundle::record_bytes(c.max_landmarks_per_node)),
+      record_(bundle::max_record_bytes(c.max_landmarks_per_node)),
       region_(c.max_region_nodes),
       search_(c.max_region_nodes * 4u) {  // the region plus the unexpanded nodes just outside it
   landmarks_.resize(landmarks_.capacity());
@@ -122,8 +122,10 @@ BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash
   if (auto s = read_at(0, &header_, sizeof header_); !s) return fail(s);
   if (std::memcmp(header_.magic, bundle::kMagic, 8) != 0) return fail(status(BundleError::NotABundle, "not a dub4 map bundle (bad magic)"));
   if (header_.format_version != bundle::kFormatVersion)
-    return fail(status(BundleError::Version, "format version %u, this build reads %u", header_.format_version,
-                       bundle::kFormatVersion));
+    return fail(status(BundleError::Version,
+                       "format version %u, this build reads %u: re-export it from its host map with "
+                       "`dub4-map export` (rebuild the map with `dub4-map build` for every cue)",
+                       header_.format_version, bundle::kFormatVersion));
   if (crc32(&header_, offsetof(bundle::Header, header_crc)) != header_.header_crc)
     return fail(status(BundleError::Checksum, "header checksum mismatch"));
   if (header_.file_bytes != size)
@@ -176,7 +178,7 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
   for (std::uint32_t n = 0; n < h.node_count; ++n) {
     const bundle::NodeEntry& e = table_[n];
     if (e.record_offset < sizeof h || e.record_offset + e.record_bytes > h.node_table_offset ||
-        e.record_bytes < bundle::kRecordFixedBytes || e.record_bytes > bundle::record_bytes(h.max_node_landmarks) ||
+        e.record_bytes < bundle::kRecordFixedBytes || e.record_bytes > bundle::max_record_bytes(h.max_node_landmarks) ||
         e.experience >= h.experience_count)
       return status(BundleError::Corrupt, "node %u: entry out of bounds", n);
     if (offsets_[n + 1] < offsets_[n]) return status(BundleError::Corrupt, "node %u: graph offsets decrease", n);

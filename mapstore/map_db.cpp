@@ -33,6 +33,12 @@ CREATE TABLE path_edges (
   dst INTEGER NOT NULL REFERENCES nodes(id), timestamp REAL NOT NULL);
 INSERT INTO map_meta VALUES ('format', 'dub4-map');
 )sql",
+    // 2: the point cues. Each experience records which cues its landmarks hold; every experience of a
+    // version-1 map was built with BRIEF on the grayscale image only (its landmark BLOBs still decode).
+    R"sql(
+ALTER TABLE experiences ADD COLUMN cues TEXT NOT NULL DEFAULT '';
+UPDATE experiences SET cues = 'brief-gray';
+)sql",
 };
 constexpr int kMigrationCount = int(sizeof(kMigrations) / sizeof(kMigrations[0]));
 static_assert(kMigrationCount == kSchemaVersion, "one migration per schema version");
@@ -129,6 +135,8 @@ Result MapDb::begin_experience(const std::string& uuid, const std::string& condi
   sqlite3_bind_text(st.s, 4, source.c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": new experience: " + sqlite3_errmsg(db_));
   id = sqlite3_last_insert_rowid(db_);
+  txn_experience_ = id;
+  txn_cues_ = 0;
   return {};
 }
 
@@ -164,6 +172,8 @@ Result MapDb::add_edge(std::int64_t src, std::int64_t dst, EdgeKind kind, const 
 
 Result MapDb::put_landmarks(std::int64_t node, const std::vector<StoredLandmark>& lms) {
   const std::vector<std::uint8_t> blob = encode_landmarks(lms);
+  if (blob.empty()) return Result::error(path_ + ": landmarks of node " + std::to_string(node) + ": a type without a point descriptor");
+  for (const StoredLandmark& l : lms) txn_cues_ |= 1u << unsigned(l.type);
   Stmt st(db_, "INSERT OR REPLACE INTO landmarks (node, blob) VALUES (?, ?)");
   sqlite3_bind_int64(st.s, 1, node);
   sqlite3_bind_blob(st.s, 2, blob.data(), int(blob.size()), SQLITE_TRANSIENT);
@@ -195,6 +205,19 @@ std::int64_t MapDb::revision() const {
 
 Result MapDb::commit_experience() {
   if (!in_txn_) return Result::error(path_ + ": no experience is being written");
+  {
+    std::string cues;
+    for (int t = 0; t < kFeatureTypeCount; ++t)
+      if (txn_cues_ >> t & 1u) cues += std::string(cues.empty() ? "" : ",") + feature_type_name(FeatureType(t));
+    Stmt st(db_, "UPDATE experiences SET cues = ? WHERE id = ?");
+    sqlite3_bind_text(st.s, 1, cues.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st.s, 2, txn_experience_);
+    if (sqlite3_step(st.s) != SQLITE_DONE) {
+      const Result r = Result::error(path_ + ": experience cues: " + sqlite3_errmsg(db_));
+      rollback();
+      return r;
+    }
+  }
   if (auto r = set_meta("revision", std::to_string(revision() + 1)); !r) {
     rollback();
     return r;
@@ -214,7 +237,7 @@ void MapDb::rollback() {
 
 Result MapDb::experiences(std::vector<ExperienceInfo>& out) const {
   out.clear();
-  Stmt st(db_, "SELECT id, uuid, created, conditions, source FROM experiences ORDER BY id");
+  Stmt st(db_, "SELECT id, uuid, created, conditions, source, cues FROM experiences ORDER BY id");
   if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
   while (sqlite3_step(st.s) == SQLITE_ROW) {
     ExperienceInfo e;
@@ -223,6 +246,7 @@ Result MapDb::experiences(std::vector<ExperienceInfo>& out) const {
     e.created = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 2));
     e.conditions = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 3));
     e.source = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 4));
+    e.cues = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 5));
     out.push_back(e);
   }
   return {};

@@ -22,11 +22,12 @@ struct Result {
   explicit operator bool() const { return ok; }
 };
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;  // 2: experiences.cues (the point cues)
 
 struct ExperienceInfo {
   std::int64_t id = 0;
   std::string uuid, created, conditions, source;
+  std::string cues;  // the cues its landmarks hold, comma-separated ("brief-gray,brief-inv,...")
 };
 
 struct NodeInfo {
@@ -97,6 +98,8 @@ class MapDb {
   Result migrate();
   sqlite3* db_ = nullptr;
   bool in_txn_ = false;
+  std::int64_t txn_experience_ = 0;  // the experience being written
+  unsigned txn_cues_ = 0;            // bit t: it has landmarks of FeatureType t
   std::string path_;
 };
 

@@ -18,6 +18,7 @@
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
 #include "tools/common/build_with_progress.h"
+#include "tools/common/cue_list.h"
 #include "firmware/config/cli_flags.h"
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
@@ -31,6 +32,7 @@ struct Options {
   std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
   std::string map, out, calib;
   bool json = false;
+  bool cues[dub4::kPointCueCount] = {true, true, true, true};
 };
 
 cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, int max) {
@@ -49,7 +51,8 @@ cli::Command build_command(Options& o) {
                       "runs VO over each stereo log and appends it to the map as one experience (one node per metre,\n"
                       "odometry edges with VO covariances, the nodes' landmarks, loop closures into the map it joins);\n"
                       "each experience in one transaction",
-                      {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map))},
+                      {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map)),
+                       dub4::host::cues_flag(o.cues)},
                       nullptr, 0, 0},
                      o, "LOG...", 1, -1);
 }
@@ -88,16 +91,18 @@ cli::Command merge_command(Options& o) {
                      o, "JOURNAL", 1, 1);
 }
 
-int build(const std::vector<std::string>& logs, const std::string& map_path) {
+int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kPointCueCount]) {
   dub4::mapstore::MapDb db;
   if (auto r = db.open(map_path, true); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
   const dub4::host::PngDecoder png;
+  dub4::host::BuildConfig config;  // the pod's defaults (VoConfig{}, PointCueConfig{}), with --cues
+  std::copy(cues, cues + dub4::kPointCueCount, config.cues.enabled);
   for (const std::string& dir : logs) {
     dub4::host::BuildSummary sum;
-    if (auto r = dub4::host::build_experience_with_progress(db, dir, &png, sum); !r) {
+    if (auto r = dub4::host::build_experience_with_progress(db, dir, &png, sum, config); !r) {
       std::fprintf(stderr, "dub4-map: %s (experience not written)\n", r.message.c_str());
       return 1;
     }
@@ -268,7 +273,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error, c);
-  if (name == "build") return build(o.inputs, o.map);
+  if (name == "build") return build(o.inputs, o.map, o.cues);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);
   if (name == "merge") return merge(o.inputs[0], o.map, o.calib);

@@ -168,6 +168,7 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
   out.T_node_robot = T_node_robot_;
   out.covariance = s.match.covariance;
   out.inliers = s.match.inliers;
+  for (int t = 0; t < kFeatureTypeCount; ++t) out.inliers_by_type[t] = s.match.inliers_by_type[t];
   out.inlier_rms_px = s.match.inlier_rms_px;
   return out;
 }

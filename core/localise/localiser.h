@@ -77,6 +77,7 @@ struct LocaliserOutput {
   // perturbation in the live frame): the match's when localised, grown by every motion since when not.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   int inliers = 0, candidates = 0, attempts = 0, successes = 0;
+  int inliers_by_type[kFeatureTypeCount] = {};  // of `inliers`, per cue (the winning match's)
   int unavailable = 0;                    // attempts whose node was not available (not in W)
   double open_loop_m = 0;                 // driven since the last localisation
   double inlier_rms_px = 0;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/features/brief.h"
 #include "core/geometry/pose_solver.h"
 
 namespace dub4 {
@@ -26,8 +25,8 @@ NodeMatcher::NodeMatcher(const MonoCamera& camera, int width, int height, int ma
       height_(height),
       grid_w_((width + 31) / 32),
       grid_h_((height + 31) / 32),
-      cell_start_(std::size_t(grid_w_ * grid_h_ + 1)),
-      cell_fill_(std::size_t(grid_w_ * grid_h_)),
+      cell_start_(std::size_t(kPointCueCount * grid_w_ * grid_h_ + 1)),
+      cell_fill_(std::size_t(kPointCueCount * grid_w_ * grid_h_)),
       cell_items_(std::size_t(max_live)),
       best_for_live_(std::size_t(max_live)),
       best_dist_for_live_(std::size_t(max_live)),
@@ -49,7 +48,8 @@ NodeMatcher::NodeMatcher(const MonoCamera& camera, int width, int height, int ma
 void NodeMatcher::index_live(const LiveFeature* live, int n) {
   const auto cell_of = [&](const LiveFeature& f) {
     const int cx = std::clamp(int(f.uv.x()) / cell_, 0, grid_w_ - 1), cy = std::clamp(int(f.uv.y()) / cell_, 0, grid_h_ - 1);
-    return std::size_t(cy * grid_w_ + cx);
+    const int t = std::min(int(f.type), kPointCueCount - 1);  // only point cues reach the matcher
+    return std::size_t((t * grid_h_ + cy) * grid_w_ + cx);
   };
   for (auto& c : cell_start_) c = 0;
   for (int i = 0; i < n; ++i) ++cell_start_[cell_of(live[i]) + 1];
@@ -63,8 +63,13 @@ void NodeMatcher::match_windowed(const LiveFeature* live, const MapLandmark* lms
   const Eigen::Isometry3d T_cam_node = cam_.T_camera_vehicle * prior;
   const float w = cfg.window_px, w2 = w * w;
   const int reach = int(std::ceil(w / float(cell_)));
+  const int cells = grid_w_ * grid_h_;
   for (int k = 0; k < m; ++k) {
     lm_best_[std::size_t(k)] = -1;
+    const int t = int(lms[k].type);
+    if (t >= kPointCueCount) continue;
+    const int base = t * cells;
+    if (cell_start_[std::size_t(base)] == cell_start_[std::size_t(base + cells)]) continue;  // no live feature of this cue
     const Eigen::Vector4d X = lms[k].X.cast<double>();
     const Eigen::Vector3d p = T_cam_node.linear() * X.head<3>() + T_cam_node.translation() * X.w();
     if (X.w() != 0 && p.norm() > cfg.max_range_m * std::fabs(X.w())) continue;
@@ -75,18 +80,18 @@ void NodeMatcher::match_windowed(const LiveFeature* live, const MapLandmark* lms
     int best = 1 << 30, second = 1 << 30, best_i = -1;
     for (int gy = std::max(0, cy - reach); gy <= std::min(grid_h_ - 1, cy + reach); ++gy)
       for (int gx = std::max(0, cx - reach); gx <= std::min(grid_w_ - 1, cx + reach); ++gx) {
-        const std::size_t c = std::size_t(gy * grid_w_ + gx);
+        const std::size_t c = std::size_t(base + gy * grid_w_ + gx);
         for (int j = cell_start_[c]; j < cell_start_[c + 1]; ++j) {
           const int i = cell_items_[std::size_t(j)];
-          if (live[i].type != lms[k].type) continue;
           const float du = live[i].uv.x() - float(uv.x()), dv = live[i].uv.y() - float(uv.y());
           if (du * du + dv * dv > w2) continue;
-          const int d = hamming(live[i].descriptor, lms[k].descriptor);
+          const int d = descriptor_distance(lms[k].type, live[i].descriptor, lms[k].descriptor);
           if (d < best) second = best, best = d, best_i = i;
           else if (d < second) second = d;
         }
       }
-    if (best_i >= 0 && best <= cfg.max_hamming && float(best) < cfg.ratio * float(second))
+    const CueMatchConfig& mc = cfg.cue[t];
+    if (best_i >= 0 && best <= mc.max_distance && float(best) < mc.ratio * float(second))
       lm_best_[std::size_t(k)] = best_i, lm_dist_[std::size_t(k)] = best;
   }
 }
@@ -94,14 +99,17 @@ void NodeMatcher::match_windowed(const LiveFeature* live, const MapLandmark* lms
 void NodeMatcher::match_global(const LiveFeature* live, int n, const MapLandmark* lms, int m, const NodeMatchConfig& cfg) {
   for (int k = 0; k < m; ++k) {
     lm_best_[std::size_t(k)] = -1;
+    const int t = int(lms[k].type);
+    if (t >= kPointCueCount) continue;
     int best = 1 << 30, second = 1 << 30, best_i = -1;
     for (int i = 0; i < n; ++i) {
       if (live[i].type != lms[k].type) continue;
-      const int d = hamming(live[i].descriptor, lms[k].descriptor);
+      const int d = descriptor_distance(lms[k].type, live[i].descriptor, lms[k].descriptor);
       if (d < best) second = best, best = d, best_i = i;
       else if (d < second) second = d;
     }
-    if (best_i >= 0 && best <= cfg.max_hamming && float(best) < cfg.ratio * float(second))
+    const CueMatchConfig& mc = cfg.cue[t];
+    if (best_i >= 0 && best <= mc.max_distance && float(best) < mc.ratio * float(second))
       lm_best_[std::size_t(k)] = best_i, lm_dist_[std::size_t(k)] = best;
   }
 }
@@ -145,6 +153,8 @@ NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandm
   out.T_live_node = s.T_live_ref;
   out.covariance = s.covariance;
   out.inliers = s.inliers;
+  for (int i = 0; ok && i < n; ++i)
+    if (mask_[std::size_t(i)]) ++out.inliers_by_type[int(assoc_[std::size_t(i)].type)];
   out.inlier_rms_px = s.inlier_rms_px;
   if (!ok) out.status = MatchStatus::RansacFailed;
   // Check (i) of §3.2.1: the solve must converge; one stopped at its iteration limit has not.

@@ -10,6 +10,7 @@
 #include "core/common/fixed_vector.h"
 #include "core/geometry/camera.h"
 #include "core/geometry/robust_pose.h"
+#include "core/features/descriptor_distance.h"
 #include "core/localise/map_landmark.h"
 
 namespace dub4 {
@@ -17,13 +18,20 @@ namespace dub4 {
 struct LiveFeature {
   Eigen::Vector2f uv = Eigen::Vector2f::Zero();  // live left image, pixels
   FeatureType type = FeatureType::BriefGray;
-  Descriptor256 descriptor;
+  FeatureDescriptor descriptor;
+};
+
+// A live feature matches only landmarks of its own cue. Distance (descriptor_distance): Hamming bits
+// for BRIEF; for SURF the squared L2 distance of the int8 descriptors (unit vectors times 127), so
+// SURF's ratio compares squared distances (0.72 is a ratio of 0.85 on distances).
+struct CueMatchConfig {
+  int max_distance = 64;
+  float ratio = 0.85f;  // best < ratio * second best
 };
 
 struct NodeMatchConfig {
   float window_px = 40;      // around a landmark's predicted position, with a prior
-  int max_hamming = 64;
-  float ratio = 0.85f;       // best < ratio * second best
+  CueMatchConfig cue[kPointCueCount] = {{64, 0.85f}, {64, 0.85f}, {4000, 0.72f}, {4000, 0.72f}};
   int min_inliers = 25;      // failure check (iii) of §3.2.1
   double max_inlier_rms_px = 1.5;  // failure check (ii)
   bool iteration_limit_fails = true;  // failure check (i): a solve stopped at max_iterations has not converged
@@ -40,6 +48,7 @@ struct NodeMatch {
   Eigen::Isometry3d T_live_node = Eigen::Isometry3d::Identity();
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   int associations = 0, inliers = 0;
+  int inliers_by_type[kFeatureTypeCount] = {};  // of `inliers`, per cue
   double inlier_rms_px = 0;
   bool ok() const { return status == MatchStatus::Ok; }
 };
@@ -64,6 +73,7 @@ class NodeMatcher {
 
   MonoCamera cam_;
   int width_, height_, cell_ = 32, grid_w_, grid_h_;
+  // Live features bucketed by cue, then by cell: cue t's cell c is cell_start_[t * cells + c].
   BoundedVector<int> cell_start_, cell_fill_, cell_items_;
   BoundedVector<int> best_for_live_, best_dist_for_live_;  // mutual check: the landmark each live feature took
   BoundedVector<int> lm_best_, lm_dist_;                   // each landmark's best live feature and distance

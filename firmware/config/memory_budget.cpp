@@ -62,12 +62,13 @@ u64 map_cache_bytes(const mapstore::BundleCapacity& c) {
   const u64 nodes = c.cache_nodes;
   return nodes * c.max_landmarks_per_node * sizeof(MapLandmark) +
          nodes * (sizeof(BundleSlot) + sizeof(BundleIndexEntry)) +
-         mapstore::bundle::record_bytes(c.max_landmarks_per_node) + u64(c.max_region_nodes) * sizeof(NodePose);
+         mapstore::bundle::max_record_bytes(c.max_landmarks_per_node) + u64(c.max_region_nodes) * sizeof(NodePose);
 }
 
 u64 node_matcher_bytes(const LocaliserConfig& c, u64 width, u64 height) {
   const u64 live = u64(std::max(c.max_live, 0)), lms = u64(std::max(c.max_landmarks, 0));
-  const u64 grid = width && height ? grid_cells_bytes(width, height, 32) : 0;
+  // One grid of live features per point cue (cell_start has one entry more than the cells).
+  const u64 grid = width && height ? kPointCueCount * grid_cells_bytes(width, height, 32) - (kPointCueCount - 1) * sizeof(int) : 0;
   // Live: cell items, best landmark and distance. Landmarks: best live and distance, associations and
   // mask, then RobustPoseEstimator's mask and selection.
   return grid + live * 3 * sizeof(int) + lms * (2 * sizeof(int) + 2 * (sizeof(Association) + 1));

@@ -120,20 +120,10 @@ vo:
   solver:
     # VO pose solve: Gauss-Newton iterations. [1, 1000]
     max_iterations: 15
-    huber_k_px:
-      # VO pose solve: Huber threshold for BRIEF features, pixels. (0, 100]
-      brief: 1.5
-      # VO pose solve: Huber threshold for SURF features, pixels. (0, 100]
-      surf: 1.5
-      # VO pose solve: Huber threshold for patch features, pixels. (0, 100]
-      patch: 3
-    sigma_px:
-      # VO pose solve: BRIEF measurement noise, pixels. (0, 100]
-      brief: 1
-      # VO pose solve: SURF measurement noise, pixels. (0, 100]
-      surf: 1
-      # VO pose solve: patch measurement noise, pixels. (0, 100]
-      patch: 4
+    # VO pose solve: Huber threshold, pixels (VO tracks BRIEF on the grayscale image). (0, 100]
+    huber_k_px: 1.5
+    # VO pose solve: measurement noise, pixels. (0, 100]
+    sigma_px: 1
     # VO pose solve: converged below this step (metres, radians). (0, 1]
     step_tolerance: 1e-06
     # VO pose solve: inlier threshold for counts and RMS, pixels. (0, 100]
@@ -150,6 +140,37 @@ vo:
   keyframe_angle_deg: 3
   # new keyframe when inliers fall below this share of the first match. [0, 1]
   keyframe_min_inlier_ratio: 0.6
+
+cues:
+  brief_gray:
+    # point cue brief-gray (BRIEF on the grayscale image) on. true|false
+    enabled: true
+    # capacity: brief-gray features per frame, and per map node (at most vo.max_features: they are VO's). [0, 65536]
+    capacity: 1500
+  brief_inv:
+    # point cue brief-inv (BRIEF on the invariant image) on (a monochrome camera turns it off). true|false
+    enabled: true
+    # capacity: brief-inv features per frame, and per map node. [0, 65536]
+    capacity: 600
+    # brief-inv: FAST threshold on the invariant image (bucketing keeps each cell's strongest). [1, 254]
+    fast_threshold: 8
+    # brief-inv: corners kept per cell of the 12 x 8 grid. [1, 65536]
+    per_cell: 6
+  surf_gray:
+    # point cue surf-gray (SURF on the grayscale image) on. true|false
+    enabled: true
+    # capacity: surf-gray features per frame, and per map node. [0, 65536]
+    capacity: 300
+  surf_inv:
+    # point cue surf-inv (SURF on the invariant image) on (a monochrome camera turns it off). true|false
+    enabled: true
+    # capacity: surf-inv features per frame, and per map node. [0, 65536]
+    capacity: 300
+  surf:
+    # SURF: sampling step of the first octave, pixels. [1, 2]
+    init_sample: 2
+  # 8-bit invariant image = 128 + gain * F (eq. 2.45). (0, 1000]
+  invariant_gain: 64
 
 localiser:
   # capacity: graph indices below this (path memory, recent attempts). [1, 67108864]
@@ -177,10 +198,26 @@ localiser:
   match:
     # node match: window around a landmark's predicted position, pixels. (0, 1000]
     window_px: 40
-    # node match: largest BRIEF distance. [0, 256]
-    max_hamming: 64
-    # node match: best < ratio * second best. (0, 1]
-    ratio: 0.85
+    brief_gray:
+      # node match: largest brief-gray descriptor distance, Hamming bits. [0, 256]
+      max_distance: 64
+      # node match: brief-gray best < ratio * second best distance. (0, 1]
+      ratio: 0.85
+    brief_inv:
+      # node match: largest brief-inv descriptor distance, Hamming bits. [0, 256]
+      max_distance: 64
+      # node match: brief-inv best < ratio * second best distance. (0, 1]
+      ratio: 0.85
+    surf_gray:
+      # node match: largest surf-gray descriptor distance, squared L2 of the int8 descriptors (unit vectors x 127). [0, 262144]
+      max_distance: 4000
+      # node match: surf-gray best < ratio * second best distance. (0, 1]
+      ratio: 0.72
+    surf_inv:
+      # node match: largest surf-inv descriptor distance, squared L2 of the int8 descriptors (unit vectors x 127). [0, 262144]
+      max_distance: 4000
+      # node match: surf-inv best < ratio * second best distance. (0, 1]
+      ratio: 0.72
     # node match: fewer inliers fail (check iii). [3, 65536]
     min_inliers: 25
     # node match: larger inlier RMS fails (check ii), pixels. (0, 100]
@@ -200,18 +237,26 @@ localiser:
       # node match pose solve: Gauss-Newton iterations. [1, 1000]
       max_iterations: 15
       huber_k_px:
-        # node match pose solve: Huber threshold for BRIEF features, pixels. (0, 100]
-        brief: 1.5
-        # node match pose solve: Huber threshold for SURF features, pixels. (0, 100]
-        surf: 1.5
-        # node match pose solve: Huber threshold for patch features, pixels. (0, 100]
+        # joint pose solve: Huber threshold of brief-gray (BRIEF on the grayscale image), pixels. (0, 100]
+        brief_gray: 1.5
+        # joint pose solve: Huber threshold of brief-inv (BRIEF on the invariant image), pixels. (0, 100]
+        brief_inv: 1.5
+        # joint pose solve: Huber threshold of surf-gray (SURF on the grayscale image), pixels. (0, 100]
+        surf_gray: 2
+        # joint pose solve: Huber threshold of surf-inv (SURF on the invariant image), pixels. (0, 100]
+        surf_inv: 2
+        # joint pose solve: Huber threshold of patch (patch detectors), pixels. (0, 100]
         patch: 3
       sigma_px:
-        # node match pose solve: BRIEF measurement noise, pixels. (0, 100]
-        brief: 1
-        # node match pose solve: SURF measurement noise, pixels. (0, 100]
-        surf: 1
-        # node match pose solve: patch measurement noise, pixels. (0, 100]
+        # joint pose solve: measurement noise of brief-gray, pixels (its weight is 1 / sigma^2). (0, 100]
+        brief_gray: 1
+        # joint pose solve: measurement noise of brief-inv, pixels (its weight is 1 / sigma^2). (0, 100]
+        brief_inv: 1.2
+        # joint pose solve: measurement noise of surf-gray, pixels (its weight is 1 / sigma^2). (0, 100]
+        surf_gray: 1.5
+        # joint pose solve: measurement noise of surf-inv, pixels (its weight is 1 / sigma^2). (0, 100]
+        surf_inv: 1.5
+        # joint pose solve: measurement noise of patch, pixels (its weight is 1 / sigma^2). (0, 100]
         patch: 4
       # node match pose solve: converged below this step (metres, radians). (0, 1]
       step_tolerance: 1e-06

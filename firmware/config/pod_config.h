@@ -64,6 +64,7 @@ struct JournalSettings {
 struct PodConfig {
   PodSettings pod;
   VoConfig vo;
+  PointCueConfig cues;  // the point cues the localiser matches (brief-gray is VO's own)
   LocaliserConfig localiser;
   PipelineSettings pipeline;
   MapSettings map;
@@ -99,9 +100,10 @@ struct PodMemoryBudget {
   std::uint64_t map_search = 0;  // MapBundle's prefetch graph search
   std::uint64_t localiser = 0;   // candidate search, ranking, path memory, recent attempts, matchers
   std::uint64_t vo = 0;          // VisualOdometry's per-feature buffers and image planes
+  std::uint64_t cues = 0;        // PointCues: the other cues' images, features and SURF extractor
   std::uint64_t journal = 0;     // PodJournal's experience slots and path rings; 0 without journal.path
   std::uint64_t records = 0;     // the pod's pose ring and latency histogram (pod.pose_records, pod.latency_*)
-  std::uint64_t total() const { return map_cache + map_search + localiser + vo + journal + records; }
+  std::uint64_t total() const { return map_cache + map_search + localiser + vo + cues + journal + records; }
 };
 PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width = 0, int image_height = 0);
 std::uint64_t pod_memory_budget_bytes(const PodConfig& cfg, int image_width = 0, int image_height = 0);

@@ -187,7 +187,7 @@ hal::Status JournalWriter::open(const std::string& path, const JournalIdentity& 
       close();
       return s;
     }
-  blob_.assign(mapstore::landmark_blob_size(max_landmarks_per_node), 0);
+  blob_.assign(mapstore::max_landmark_blob_size(max_landmarks_per_node), 0);
   return s;
 }
 

@@ -31,8 +31,13 @@ LocaliserConfig FramePipeline::fitted(LocaliserConfig c, const runtime::PoolConf
 }
 
 FramePipeline::FramePipeline(const StereoCalib& calib, const PipelineConfig& cfg)
-    : cfg_(cfg), calib_(calib), vo_(calib, cfg.vo), bundle_(cfg.bundle), live_(std::size_t(cfg.vo.max_features)) {
+    : cfg_(cfg), calib_(calib), vo_(calib, cfg.vo), cues_(calib, cfg.cues, cfg.camera_channels), bundle_(cfg.bundle) {
   source_ = std::make_unique<BundleLandmarks>(bundle_);
+  const bool want_invariant = (cfg.cues.enabled[int(FeatureType::BriefInvariant)] && cfg.cues.capacity[int(FeatureType::BriefInvariant)] > 0) ||
+                              (cfg.cues.enabled[int(FeatureType::SurfInvariant)] && cfg.cues.capacity[int(FeatureType::SurfInvariant)] > 0);
+  if (want_invariant && !cues_.invariant_available())
+    std::fprintf(stderr, "dub4: %s camera: the invariant cues (brief-inv, surf-inv) are off\n",
+                 cfg.camera_channels == 3 ? "no invariance alpha in the calibration of this" : "monochrome");
 }
 
 FramePipeline::~FramePipeline() = default;
@@ -80,12 +85,11 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
     out_.motion_cov.setZero();
   }
   out_.map_fault = false;
+  cues_.extract(left, right, vo_.last_frame());
   if (!loc_) return out_;
-  const VoFrameView f = vo_.last_frame();
-  int n = 0;
-  for (std::size_t k = 0; k < f.count && std::size_t(n) < live_.size(); ++k)
-    if (f.has_descriptor[k])
-      live_[std::size_t(n++)] = {Eigen::Vector2f(f.keypoints[k].x, f.keypoints[k].y), FeatureType::BriefGray, f.descriptors[k]};
+  const CueFrameView f = cues_.view();
+  int extra_cues = 0;
+  for (int t = 1; t < kPointCueCount; ++t) extra_cues += cues_.active(FeatureType(t)) ? 1 : 0;
   out_.node_before = loc_->current_node();
   out_.T_before = loc_->T_node_robot() * out_.motion.inverse();
   out_.cov_before = propagate_pose_covariance(loc_->covariance(), out_.motion, out_.motion_cov);  // as begin_frame will
@@ -98,8 +102,10 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
       map_problem_ = st;
     }
   }
-  out_.loc = runner_->process(out_.motion, out_.motion_cov, live_.data(), n, frame_index,
-                              clock.localisation(t_in, out_.vo.features), clock);
+  out_.loc = runner_->process(out_.motion, out_.motion_cov, f.live, f.count, frame_index,
+                              clock.localisation(t_in, out_.vo.features, extra_cues,
+                                                 f.count - cues_.count(FeatureType::BriefGray)),
+                              clock);
   return out_;
 }
 

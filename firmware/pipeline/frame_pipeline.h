@@ -9,6 +9,7 @@
 
 #include "core/camera/stereo_calib.h"
 #include "core/localise/localiser.h"
+#include "core/localise/point_cues.h"
 #include "core/vo/visual_odometry.h"
 #include "firmware/runtime/frame_clock.h"
 #include "firmware/runtime/localisation_runner.h"
@@ -18,6 +19,8 @@ namespace dub4::pipeline {
 
 struct PipelineConfig {
   VoConfig vo;
+  PointCueConfig cues;     // which point cues the localiser matches (BRIEF-gray is VO's own)
+  int camera_channels = 3;  // 1: a monochrome camera, the invariant cues are off
   LocaliserConfig localiser;
   mapstore::BundleCapacity bundle;  // as the pod configuration (firmware/config/pod.yml) defaults it
   runtime::PoolConfig pool;
@@ -59,7 +62,9 @@ class FramePipeline {
   // t_in: when the frame came in (the wall clock's reference; ignored by the virtual clock).
   const FrameOutput& process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
                              const runtime::FrameClock& clock, runtime::Clock::time_point t_in);
-  VoFrameView features() const { return vo_.last_frame(); }
+  // This frame's features of every cue, with their stereo landmarks (what a map node would keep).
+  CueFrameView features() const { return cues_.view(); }
+  const PointCues& cues() const { return cues_; }
   mapstore::MapBundle& bundle() { return bundle_; }
   Localiser& localiser() { return *loc_; }
   const mapstore::BundleStatus& last_map_problem() const { return map_problem_; }
@@ -71,11 +76,11 @@ class FramePipeline {
   PipelineConfig cfg_;
   StereoCalib calib_;
   VisualOdometry vo_;
+  PointCues cues_;
   mapstore::MapBundle bundle_;
   std::unique_ptr<BundleLandmarks> source_;
   std::unique_ptr<Localiser> loc_;
   std::unique_ptr<runtime::LocalisationRunner> runner_;
-  std::vector<LiveFeature> live_;
   std::vector<PathEdge> path_scratch_;
   FrameOutput out_;
   mapstore::BundleStatus map_problem_;

@@ -1,6 +1,6 @@
 #include "firmware/pod/journal_recorder.h"
 
-#include "core/localise/node_landmarks.h"
+#include "core/localise/point_cues.h"
 
 namespace dub4::pod {
 
@@ -17,7 +17,7 @@ journal::NodeRef JournalRecorder::ref(std::uint32_t node) const {
   return {e.experience, e.sequence};
 }
 
-void JournalRecorder::frame(double time, const pipeline::FrameOutput& fo, const VoFrameView& f) {
+void JournalRecorder::frame(double time, const pipeline::FrameOutput& fo, const CueFrameView& f) {
   features_ = &f;
   const LocaliserOutput& out = fo.loc.out;
   policy_.frame(time, fo.motion, fo.motion_cov, fo.vo.new_node, out, fo.node_before, fo.T_before, fo.cov_before);
@@ -39,7 +39,7 @@ void JournalRecorder::begin(std::uint32_t anchor, const Eigen::Isometry3d& T_anc
 
 void JournalRecorder::add_node(double time, const Eigen::Isometry3d& T_prev_this, const Eigen::Matrix<double, 6, 6>& cov) {
   if (!recording_) return;
-  const VoFrameView& f = *features_;
+  const CueFrameView& f = *features_;
   scratch_.clear();
   for_each_node_landmark(f, [this](const MapLandmark& l) { return scratch_.push_back(l); });
   journal::NodeRef node;

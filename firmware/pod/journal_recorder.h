@@ -19,7 +19,7 @@ class JournalRecorder final : public ExperienceSink {
 
   // One frame of the pipeline (firmware/pipeline): its motion, VO's node decision, the localiser's
   // output and its prior before the attempts; features: the frame's (pipeline.features()).
-  void frame(double time, const pipeline::FrameOutput& f, const VoFrameView& features);
+  void frame(double time, const pipeline::FrameOutput& f, const CueFrameView& features);
   void finish() { policy_.finish(); }
   // Experiences the journal took at their end, and their length (the motion's metres).
   int experiences_handed_over() const { return handed_over_; }
@@ -38,7 +38,7 @@ class JournalRecorder final : public ExperienceSink {
   const mapstore::MapBundle& bundle_;
   ExperiencePolicy policy_;
   BoundedVector<MapLandmark> scratch_;
-  const VoFrameView* features_ = nullptr;
+  const CueFrameView* features_ = nullptr;
   bool recording_ = false;  // the journal took begin()
   // Where the path is: a map node, or the last new node of a stretch the journal took.
   bool have_last_ = false;

@@ -77,7 +77,9 @@ hal::Status PodRuntime::init(const PodOptions& o) {
   right_.assign(left_.size(), 0);
   if (auto st = hal::open_can_bus(o.can, bus_); !st) return st;
   publisher_ = std::make_unique<CanPublisher>(bus_.get());
-  pipe_ = std::make_unique<pipeline::FramePipeline>(c, o.pipeline);
+  pipeline::PipelineConfig pc = o.pipeline;
+  pc.camera_channels = camera_.channels();
+  pipe_ = std::make_unique<pipeline::FramePipeline>(c, pc);
   const mapstore::BundleStatus ms = pipe_->open_map(o.map_path.c_str());
   if (!ms) {
     std::snprintf(map_error_, sizeof map_error_, "%s", ms.message);
@@ -93,7 +95,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
     state_.store(std::uint8_t(can::PodState::searching));
     if (!o.journal.empty()) {
       journal::JournalCapacity jc = o.journal_capacity;
-      jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, o.pipeline.vo.max_features);
+      jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, pipe_->cues().capacity());
       journal_ = std::make_unique<journal::PodJournal>(jc);
       if (auto st = journal_->open(o.journal, pipe_->bundle().header().map_revision, c, "pod"); !st) {
         // No journal: the pod still localises; it just cannot learn on this drive.
@@ -101,7 +103,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
         faults_.fetch_or(can::kFaultJournalError);
         journal_.reset();
       } else {
-        recorder_ = std::make_unique<JournalRecorder>(*journal_, pipe_->bundle(), o.min_experience_m, o.pipeline.vo.max_features);
+        recorder_ = std::make_unique<JournalRecorder>(*journal_, pipe_->bundle(), o.min_experience_m, pipe_->cues().capacity());
       }
     }
   }

@@ -30,6 +30,7 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.journal_capacity = c.journal.capacity;
   o.min_experience_m = c.journal.min_experience_m;
   o.pipeline.vo = c.vo;
+  o.pipeline.cues = c.cues;
   o.pipeline.localiser = c.localiser;
   o.pipeline.bundle = c.map.capacity;
   o.pipeline.pool = c.pool;

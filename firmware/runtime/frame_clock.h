@@ -22,6 +22,8 @@ namespace dub4::runtime {
 // "Issue #10: cost model").
 struct CostModel {
   double vo_us = 2000, vo_per_feature_us = 11;
+  // Extracting the point cues other than VO's own BRIEF-gray (PointCues): per cue, and per feature kept.
+  double cue_us = 1500, cue_per_feature_us = 3;
   double attempt_us = 0, attempt_per_live_us = 0.4, attempt_per_landmark_us = 0.75;
 };
 
@@ -37,10 +39,12 @@ class FrameClock {
   const CostModel& model() const { return model_; }
 
   // The deadline for the localisation rounds of a frame that came in at t_in (wall) and whose VO saw
-  // vo_features features (virtual: VO is charged its modelled cost first).
-  Deadline localisation(Clock::time_point t_in, int vo_features) const {
+  // vo_features features, after `cues` more point cues gave cue_features features (virtual: VO and the
+  // cues are charged their modelled cost first).
+  Deadline localisation(Clock::time_point t_in, int vo_features, int cues = 0, int cue_features = 0) const {
     if (!virtual_) return Deadline(t_in + std::chrono::duration_cast<Clock::duration>(usable()));
-    const Micros vo = cost(model_.vo_us + model_.vo_per_feature_us * std::max(0, vo_features));
+    const Micros vo = cost(model_.vo_us + model_.vo_per_feature_us * std::max(0, vo_features) +
+                           model_.cue_us * std::max(0, cues) + model_.cue_per_feature_us * std::max(0, cue_features));
     return Deadline::virtual_budget(std::max(Micros{0}, usable() - vo));
   }
   // What one attempt is charged on the virtual clock (the wall clock times attempts instead).

@@ -41,7 +41,7 @@ TEST(ReportHtml, FullReportHasEverySection) {
   EXPECT_EQ(count(html, "<th>RMS lateral (m)</th><th>RMS lateral, global (m)</th>"), 1);
   EXPECT_EQ(count(html, "<th>RMS heading (&deg;)</th><th>RMS heading, global (&deg;)</th>"), 1);
   EXPECT_EQ(count(html, "<td>0.120</td><td>0.170</td><td>0.300</td><td>0.410</td><td>0.800</td><td>0.930</td>"), 5);
-  EXPECT_EQ(count(html, "<td>12</td></tr>"), 5);  // frames with no reference
+  EXPECT_EQ(count(html, "<td>12</td><td class=\"text\"></td></tr>"), 5);  // frames with no reference, then no cue inliers
   EXPECT_NE(html.find("lateral 0.170 m, longitudinal 0.410 m, heading 0.930&deg; global, relative to experience 2"),
             std::string::npos);
   EXPECT_NE(html.find("(24 frame(s) with no reference reachable)"), std::string::npos);  // the headline's 2 traverses

@@ -89,6 +89,19 @@ TEST(ReportJson, NvsnAndGrowth) {
   const std::string json = report_json(test::full_report(), false);
   EXPECT_NE(json.find("\"cells\": [[null, 0.05, 0.4], [0.02, null, 0.3], [0.6, 0.1, null]]"), std::string::npos);
   EXPECT_NE(json.find("{\"condition\": \"overcast\", \"new_experiences\": 1, \"new_metres\": 800}"), std::string::npos);
+  // The benchmarks' names: the matrix as p_fail_20m, and the mean of the cells that were run.
+  EXPECT_NE(json.find("\"p_fail_20m\": [[null, 0.05, 0.4], [0.02, null, 0.3], [0.6, 0.1, null]]"), std::string::npos);
+  EXPECT_NEAR(first_number(json, "mean_offdiag_p_fail_20m"), (0.05 + 0.4 + 0.02 + 0.3 + 0.6 + 0.1) / 6, 1e-5);
+}
+
+TEST(ReportJson, InliersPerCue) {
+  EvalReport r = test::full_report();
+  r.traverses[0].cues = {"brief-gray", "surf-inv"};
+  r.traverses[0].mean_inliers_by_cue = {70.5, 9.25};
+  const std::string json = report_json(r, false);
+  EXPECT_NE(json.find("\"cues\": [\"brief-gray\", \"surf-inv\"], \"mean_inliers_by_cue\": {\"brief-gray\": 70.5, \"surf-inv\": 9.25}"),
+            std::string::npos);
+  EXPECT_NE(report_html(r).find("brief-gray 70.5, surf-inv 9.2"), std::string::npos);
 }
 
 TEST(ReportJson, ParsesAsJson) {

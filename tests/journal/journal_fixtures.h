@@ -64,13 +64,13 @@ inline std::vector<MapLandmark> landmarks(int n, int seed) {
     MapLandmark& l = v[std::size_t(i)];
     l.X = Eigen::Vector4f(0.5f * float(i), float(seed), 2.0f + 0.25f * float(i % 7), i % 5 ? 1.0f : 0.0f);
     l.type = FeatureType(i % 3);
-    l.descriptor.bits = {std::uint64_t(seed) << 32 | std::uint64_t(i), ~std::uint64_t(i), std::uint64_t(seed) * 31, 7};
+    l.descriptor.brief.bits = {std::uint64_t(seed) << 32 | std::uint64_t(i), ~std::uint64_t(i), std::uint64_t(seed) * 31, 7};
   }
   return v;
 }
 
 inline bool same(const MapLandmark& a, const MapLandmark& b) {
-  return a.X == b.X && a.type == b.type && a.descriptor.bits == b.descriptor.bits;
+  return a.X == b.X && a.type == b.type && a.descriptor.brief.bits == b.descriptor.brief.bits;
 }
 
 // A host map of `experiences` chains of `nodes` nodes with kCalib (or `calib`); host node ids by

@@ -78,7 +78,7 @@ struct LandmarkWorld {
       LiveFeature f;
       f.uv = Eigen::Vector2f(float(uv.x() + px(rng)), float(uv.y() + px(rng)));
       f.descriptor = scrambled(descriptors[k], condition);
-      for (int b = 0; b < 5; ++b) f.descriptor.bits[rng() % 4] ^= 1ull << (rng() % 64);
+      for (int b = 0; b < 5; ++b) f.descriptor.brief.bits[rng() % 4] ^= 1ull << (rng() % 64);
       out.push_back(f);
     }
     return out;

@@ -48,7 +48,7 @@ Scene make_scene(int n, std::uint64_t seed, int flipped_bits = 6) {
     LiveFeature f;
     f.uv = Eigen::Vector2f(float(uv.x() + px(rng)), float(uv.y() + px(rng)));
     f.descriptor = l.descriptor;
-    for (int b = 0; b < flipped_bits; ++b) f.descriptor.bits[rng() % 4] ^= 1ull << (rng() % 64);
+    for (int b = 0; b < flipped_bits; ++b) f.descriptor.brief.bits[rng() % 4] ^= 1ull << (rng() % 64);
     s.landmarks.push_back(l);
     s.live.push_back(f);
   }

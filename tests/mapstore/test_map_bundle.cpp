@@ -34,7 +34,7 @@ std::vector<MapLandmark> node_landmarks(std::uint32_t node, int n) {
   for (int i = 0; i < n; ++i) {
     v[std::size_t(i)].X = Eigen::Vector4f(std::fabs(u(rng)) + 1, u(rng), u(rng) * 0.1f, i % 17 ? 1.f : 0.f);
     if (i % 17 == 0) v[std::size_t(i)].X.head<3>().normalize();
-    for (auto& w : v[std::size_t(i)].descriptor.bits) w = (std::uint64_t(rng()) << 32) | rng();
+    for (auto& w : v[std::size_t(i)].descriptor.brief.bits) w = (std::uint64_t(rng()) << 32) | rng();
   }
   return v;
 }
@@ -96,7 +96,7 @@ TEST(MapBundle, RoundTripsWithinQuantisationAndSearchesInPlace) {
       // 16 bits over +-41 m: half a quantum is 0.63 mm; directions to 1/32767.
       EXPECT_EQ(c->landmarks[k].X.w(), truth[k].X.w());
       EXPECT_LT((c->landmarks[k].X.head<3>() - truth[k].X.head<3>()).cwiseAbs().maxCoeff(), 0.0007f);
-      EXPECT_EQ(c->landmarks[k].descriptor.bits, truth[k].descriptor.bits);
+      EXPECT_EQ(c->landmarks[k].descriptor.brief.bits, truth[k].descriptor.brief.bits);
     }
   }
   EXPECT_EQ(b.node(0), nullptr);  // 250 m away: never loaded
@@ -160,14 +160,15 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
   EXPECT_EQ(open_bytes(patched(30, 1)).error, BundleError::Checksum);  // header field
   EXPECT_EQ(open_bytes(patched(h.node_table_offset + 5, 4)).error, BundleError::Checksum);
   EXPECT_EQ(open_bytes(patched(h.graph_offset + 4000, 2)).error, BundleError::Checksum);
-  {
-    std::vector<char> v = good;  // a newer format: refused as such, not as corruption
+  for (std::uint16_t version : {std::uint16_t(bundle::kFormatVersion + 1), std::uint16_t(1)}) {
+    std::vector<char> v = good;  // a newer format, or one before the point cues: refused as such, not as corruption
     bundle::Header n = h;
-    n.format_version = 2;
+    n.format_version = version;
     n.header_crc = crc32(&n, offsetof(bundle::Header, header_crc));
     std::memcpy(v.data(), &n, sizeof n);
     const BundleStatus s = open_bytes(v);
     EXPECT_EQ(s.error, BundleError::Version) << s.message;
+    EXPECT_NE(std::strstr(s.message, "dub4-map export"), nullptr) << "the message says how to rebuild: " << s.message;
   }
   {
     const BundleStatus s = open_bytes(good, kCalib + 1);

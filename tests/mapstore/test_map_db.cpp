@@ -33,7 +33,7 @@ std::vector<StoredLandmark> some_landmarks(int n, int seed) {
   std::vector<StoredLandmark> v(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
     v[std::size_t(i)].X = Eigen::Vector4f(float(i), float(seed), 1.5f, i % 5 ? 1.0f : 0.0f);
-    v[std::size_t(i)].descriptor.bits = {std::uint64_t(i) * 77 + std::uint64_t(seed), 1, 2, 3};
+    v[std::size_t(i)].descriptor.brief.bits = {std::uint64_t(i) * 77 + std::uint64_t(seed), 1, 2, 3};
   }
   return v;
 }
@@ -65,7 +65,7 @@ TEST(LandmarkBlob, RoundTripsAndDetectsCorruption) {
   ASSERT_EQ(back.size(), lms.size());
   for (std::size_t i = 0; i < lms.size(); ++i) {
     EXPECT_EQ(back[i].X, lms[i].X);
-    EXPECT_EQ(back[i].descriptor.bits, lms[i].descriptor.bits);
+    EXPECT_EQ(back[i].descriptor.brief.bits, lms[i].descriptor.brief.bits);
   }
   blob[40] ^= 0x10;
   EXPECT_NE(decode_landmarks(blob.data(), blob.size(), back).find("checksum"), std::string::npos);

@@ -323,11 +323,9 @@ TEST(PodRuntime, JournalRecorderRecordsThePathThroughNewNodes) {
   ASSERT_TRUE(j.open(journal_path, bundle.header().map_revision, bundle.header().calib_hash, "pod-r").ok);
   pod::JournalRecorder rec(j, bundle, 3.0, 8);  // a frame of 8 landmarks is too many for the journal
 
-  std::vector<Keypoint> kp(8);
-  std::vector<Descriptor256> desc(8);
-  std::vector<std::uint8_t> has(8, 1);
-  std::vector<Eigen::Vector4d> X(8, Eigen::Vector4d(1, 2, 10, 1));
-  VoFrameView features{4, kp.data(), desc.data(), has.data(), X.data()};
+  std::vector<LiveFeature> live(8);
+  std::vector<Eigen::Vector4f> X(8, Eigen::Vector4f(1, 2, 10, 1));
+  CueFrameView features{4, live.data(), X.data()};
   Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();
   motion.translation().x() = -1;
   const Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 1e-3;

@@ -6,9 +6,10 @@ add_library(dub4_host
   map_builder.cpp
   closure_error.cpp
   build_with_progress.cpp
+  cue_list.cpp
 )
 target_include_directories(dub4_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore dub4_progress PNG::PNG PRIVATE dub4_warnings)
+target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore dub4_progress dub4_cli PNG::PNG PRIVATE dub4_warnings)
 
 # The progress reporter of every long host step (tools/common/progress.h). Standard library only.
 add_library(dub4_progress progress.cpp)

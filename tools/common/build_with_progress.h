@@ -9,6 +9,6 @@
 namespace dub4::host {
 
 mapstore::Result build_experience_with_progress(mapstore::MapDb& db, const std::string& log_dir, const PngDecoder* png,
-                                                BuildSummary& summary);
+                                                BuildSummary& summary, const BuildConfig& config = {});
 
 }  // namespace dub4::host

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <ctime>
 
-#include "core/localise/node_landmarks.h"
 #include "hal/camera/rectifying_source.h"
 #include "mapstore/closure_finder.h"
 #include "tools/common/png_io.h"
@@ -39,7 +38,7 @@ mapstore::Result check_calibration(mapstore::MapDb& db, const StereoCalib& c, co
   return {};
 }
 
-std::vector<MapLandmark> frame_landmarks(const VoFrameView& f) {
+std::vector<MapLandmark> frame_landmarks(const CueFrameView& f) {
   std::vector<MapLandmark> out;
   for_each_node_landmark(f, [&out](const MapLandmark& l) {
     out.push_back(l);
@@ -49,14 +48,15 @@ std::vector<MapLandmark> frame_landmarks(const VoFrameView& f) {
 }
 
 mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, const PngDecoder* png,
-                                  const Progress& progress, BuildSummary& sum) {
+                                  const Progress& progress, BuildSummary& sum, const BuildConfig& config) {
   sum = BuildSummary{};
   hal::RectifyingSource src;
   if (auto st = hal::RectifyingSource::open(dir, src, png); !st) return mapstore::Result::error(st.message);
   const StereoCalib& c = src.calib();
   const int ch = src.channels();
   std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * ch), r(l.size());
-  VisualOdometry vo(c, VoConfig{});
+  VisualOdometry vo(c, config.vo);
+  PointCues cues(c, config.cues, ch);
   mapstore::GraphArrays before;  // the map this experience joins: closure candidates
   if (auto res = db.load_graph(before); !res) return res;
   const std::string uuid = dir + "@" + std::to_string(::getpid()) + "-" + std::to_string(std::time(nullptr));
@@ -83,7 +83,8 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
     mapstore::Result res = db.add_node(sum.experience, int(nodes.size()), src.log().time(i), n.id);
     if (res && !nodes.empty()) res = db.add_edge(nodes.back().id, n.id, EdgeKind::Odometry, T_node_k, cov);
     if (res) {
-      n.landmarks = frame_landmarks(vo.last_frame());
+      cues.extract(as_const(lv), as_const(rv), vo.last_frame());
+      n.landmarks = frame_landmarks(cues.view());
       res = db.put_landmarks(n.id, n.landmarks);
     }
     if (!res) return fail(res);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/camera/stereo_calib.h"
+#include "core/localise/point_cues.h"
 #include "core/vo/visual_odometry.h"
 #include "mapstore/map_db.h"
 
@@ -27,11 +28,18 @@ std::string hex64(std::uint64_t v);
 // must match it. Call inside the experience's transaction.
 mapstore::Result check_calibration(mapstore::MapDb& db, const StereoCalib& calib, const std::string& log);
 
-// A node's landmarks: the frame's features with a descriptor and stereo depth, in its vehicle frame.
-std::vector<MapLandmark> frame_landmarks(const VoFrameView& frame);
+// A node's landmarks: the frame's features of every cue with a descriptor and stereo depth, in its
+// vehicle frame.
+std::vector<MapLandmark> frame_landmarks(const CueFrameView& frame);
+
+// What the builder extracts: the pod's VO and point cues (the pod's defaults unless told otherwise).
+struct BuildConfig {
+  VoConfig vo;
+  PointCueConfig cues;
+};
 
 // Appends `log_dir` as one experience. On any error nothing of it is written.
 mapstore::Result build_experience(mapstore::MapDb& db, const std::string& log_dir, const PngDecoder* png,
-                                  const Progress& progress, BuildSummary& summary);
+                                  const Progress& progress, BuildSummary& summary, const BuildConfig& config = {});
 
 }  // namespace dub4::host

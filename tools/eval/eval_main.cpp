@@ -29,6 +29,7 @@
 #include "mapstore/export_bundle.h"
 #include "firmware/config/cli_flags.h"
 #include "tools/common/build_with_progress.h"
+#include "tools/common/cue_list.h"
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
 #include "tools/eval/localise_log.h"
@@ -47,6 +48,7 @@ struct Options {
   std::uint32_t start_node = 0;
   std::uint64_t reference_experience = 0;
   bool unbounded = false;
+  bool cues[dub4::kPointCueCount] = {true, true, true, true};
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -120,6 +122,7 @@ dub4::cli::Command command(Options& o) {
                      "every round runs (comparison only; default: the pod's 1/16 s budget on the virtual clock)",
                      o.unbounded),
            cli::value("--report", "FILE.html", "write the HTML report", o.report),
+           dub4::host::cues_flag(o.cues),
            cli::flag("--json", "print the figures as one JSON object on stdout", o.json),
            cli::flag("--timing", "include per-frame latency in the JSON", o.timing)},
           nullptr,
@@ -159,6 +162,14 @@ std::string describe(const dub4::mapstore::MapDb& db) {
   return std::to_string(exps.size()) + " experiences (" + conds + "), " + std::to_string(nodes.size()) + " nodes";
 }
 
+// Maps built here extract what the pod extracts by default (VoConfig{}, PointCueConfig{}: the pod's
+// defaults, which a test holds equal to the parameter table's), with --cues.
+dub4::host::BuildConfig build_config(const Options& o) {
+  dub4::host::BuildConfig b;
+  std::copy(o.cues, o.cues + dub4::kPointCueCount, b.cues.enabled);
+  return b;
+}
+
 // Every log with every (policy, N_p) setting against one map.
 Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
   dub4::mapstore::MapDb db;
@@ -179,6 +190,7 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
         s.unbounded = o.unbounded;
         s.experiences = o.experiences;
         s.record_paths = o.record_paths;
+        std::copy(o.cues, o.cues + dub4::kPointCueCount, s.pod.pipeline.cues.enabled);
         dub4::eval::TraverseResult t;
         double new_metres = 0;
         dub4::host::ProgressReporter progress("localise " + log + " (" + dub4::ranking_policy_name(policy) +
@@ -218,7 +230,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
       dub4::mapstore::MapDb db;
       dub4::host::BuildSummary sum;
       if (auto r = db.open(dbp, true); !r) return r;
-      if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum); !r) return r;
+      if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum, build_config(o)); !r) return r;
       if (auto r = export_to(db, bundle); !r) return r;
       for (std::size_t j = 0; j < o.logs.size(); ++j) {
         if (i == j) continue;
@@ -227,6 +239,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
         s.nr = o.nrs[0];
         s.policy = o.policies[0];
         s.unbounded = o.unbounded;
+        std::copy(o.cues, o.cues + dub4::kPointCueCount, s.pod.pipeline.cues.enabled);
         dub4::eval::TraverseResult t;
         dub4::host::ProgressReporter progress("N-vs-N: map " + m.map_names[i] + ", live " + m.live_names[j], "frames");
         s.progress = [&progress](int done, int total) { progress.update(done, total); };
@@ -260,7 +273,7 @@ Result run_cross_validation(const Options& o, dub4::eval::EvalReport& report) {
           continue;
         }
         dub4::host::BuildSummary sum;
-        if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum); !r) return r;
+        if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum, build_config(o)); !r) return r;
       }
     }
     dub4::eval::EvalReport part;

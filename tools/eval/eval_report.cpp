@@ -13,6 +13,14 @@ namespace dub4::eval {
 
 double p_fail(const TraverseResult& t, double X) { return p_open_loop(t.open_loop_m, t.length_m, X); }
 
+double mean_offdiag(const NvsN& n) {
+  double sum = 0;
+  int count = 0;
+  for (double v : n.cells)
+    if (v >= 0) sum += v, ++count;
+  return count ? sum / count : std::nan("");
+}
+
 namespace {
 
 std::string json_string(const std::string& s) {
@@ -97,6 +105,13 @@ std::string traverse_json(const TraverseResult& t, bool include_timing) {
   w.integer("deadline_frames", t.deadline_frames);
   // The d_i are per stretch, not per frame, and let a script recompute P(x > X) for any X.
   w.raw("open_loop_m", number_array(t.open_loop_m));
+  {
+    std::string by = "{";
+    ObjectWriter bw(by);
+    for (std::size_t c = 0; c < t.cues.size() && c < t.mean_inliers_by_cue.size(); ++c) bw.num(t.cues[c].c_str(), t.mean_inliers_by_cue[c]);
+    w.raw("cues", string_array(t.cues));
+    w.raw("mean_inliers_by_cue", by + "}");
+  }
   if (include_timing) {
     w.num("latency_ms_median", t.latency_ms_median);
     w.num("latency_ms_p99", t.latency_ms_p99);
@@ -122,6 +137,8 @@ std::string nvsn_json(const NvsN& n) {
   w.raw("map_names", string_array(n.map_names));
   w.raw("live_names", string_array(n.live_names));
   w.raw("cells", cells);
+  w.raw("p_fail_20m", cells);  // the same matrix under the name the benchmarks read
+  w.num("mean_offdiag_p_fail_20m", mean_offdiag(n));
   return out + "}";
 }
 

@@ -32,6 +32,10 @@ struct TraverseResult {
   int deadline_frames = 0;       // frames whose rounds the budget cut short (virtual clock: the pod's budget)
   int experiences_dropped = 0;   // experiences the pod's journal could not hold (its capacity)
   double latency_ms_median = 0, latency_ms_p99 = 0;  // per-frame localisation time on this machine
+  // The point cues the live frames were matched with ("brief-gray", ...), and for each the mean number
+  // of inliers it gave the joint solve per localised frame.
+  std::vector<std::string> cues;
+  std::vector<double> mean_inliers_by_cue;
 };
 
 // P(x > X) for X in metres, from a traverse's open-loop stretches.
@@ -43,6 +47,8 @@ struct NvsN {
   std::vector<std::string> map_names, live_names;
   std::vector<double> cells;  // row-major, map_names.size() x live_names.size(); < 0: not run (diagonal)
 };
+// The mean of the cells that were run (the off-diagonal ones); NaN when there are none.
+double mean_offdiag(const NvsN& n);
 
 // Lifelong growth (§4.3.3): new experiences added per successive traverse, with its condition.
 struct GrowthPoint {

@@ -98,6 +98,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   pc.localiser.policy = set.policy;
   pc.pool.threads = set.np;
   pc.pool.max_rounds = set.nr;
+  pc.camera_channels = src.channels();
   pipeline::FramePipeline pipe(c, pc);
   if (auto st = pipe.open_map(bundle_path.c_str()); !st) return Result::error(st.message);
   const mapstore::MapBundle& bundle = pipe.bundle();
@@ -118,7 +119,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   std::string journal_path;
   if (learn) {
     journal::JournalCapacity jc = set.pod.journal_capacity;
-    jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, pc.vo.max_features);
+    jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, pipe.cues().capacity());
     journal = std::make_unique<journal::PodJournal>(jc);
     journal_path = journal_scratch_path();
     remove_journal(journal_path);
@@ -126,7 +127,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
       return Result::error("journal " + journal_path + ": " + st.message);
     // Paths only: every failed stretch is bridged, none becomes an experience.
     const double min_m = set.experiences ? set.pod.min_experience_m : std::numeric_limits<double>::infinity();
-    recorder = std::make_unique<pod::JournalRecorder>(*journal, bundle, min_m, pc.vo.max_features);
+    recorder = std::make_unique<pod::JournalRecorder>(*journal, bundle, min_m, pipe.cues().capacity());
   }
   const runtime::FrameClock clock =
       set.unbounded ? runtime::FrameClock::virtual_clock(1e-3, 0)  // a 1000 s frame: every round runs
@@ -142,6 +143,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   res.nr = set.nr;
   AccuracyScorer scorer(reference);
   OpenLoopStretches open_loop;
+  long long inliers_by_cue[kPointCueCount] = {};  // summed over the localised frames
   std::vector<double> latency;
   int handed_over = 0;
   for (int i = 0; i < src.frame_count(); ++i) {
@@ -167,6 +169,8 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     const double step = i > 0 ? (gt.translation() - src.log().ground_truth(i - 1).translation()).norm() : 0;
     open_loop.frame(step, out.localised);
     res.localised_frames += out.localised;
+    if (out.localised)
+      for (int t = 0; t < kPointCueCount; ++t) inliers_by_cue[t] += out.inliers_by_type[t];
     res.attempts += out.attempts;
     res.deadline_frames += fo.loc.rounds.deadline_missed();
     res.x.push_back(gt.translation().x());
@@ -176,6 +180,11 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   }
   open_loop.finish();
   res.frames = src.frame_count();
+  for (int t = 0; t < kPointCueCount; ++t)
+    if (pipe.cues().active(FeatureType(t))) {
+      res.cues.push_back(feature_type_name(FeatureType(t)));
+      res.mean_inliers_by_cue.push_back(res.localised_frames ? double(inliers_by_cue[t]) / res.localised_frames : 0.0);
+    }
   res.length_m = open_loop.driven_m();
   res.open_loop_m = open_loop.stretches();
   scorer.finish(res);

@@ -35,12 +35,20 @@ std::string cell(const std::string& s, bool text = false) {
   return (text ? "<td class=\"text\">" : "<td>") + escape(s) + "</td>";
 }
 
+std::string inliers_by_cue(const TraverseResult& t) {
+  std::string s;
+  for (std::size_t c = 0; c < t.cues.size() && c < t.mean_inliers_by_cue.size(); ++c)
+    s += (s.empty() ? "" : ", ") + t.cues[c] + " " + fmt("%.1f", t.mean_inliers_by_cue[c]);
+  return s;
+}
+
 std::string summary_table(const EvalReport& r) {
   std::string out =
       "<table>\n<tr><th>Traverse</th><th>Condition</th><th>Policy</th><th>N_p</th><th>N_r</th><th>Length (m)</th>"
       "<th>P(x&gt;5 m)</th><th>P(x&gt;20 m)</th><th>RMS lateral (m)</th><th>RMS lateral, global (m)</th>"
       "<th>RMS longitudinal (m)</th><th>RMS longitudinal, global (m)</th><th>RMS heading (&deg;)</th>"
-      "<th>RMS heading, global (&deg;)</th><th>Frames localised</th><th>Frames with no reference</th></tr>\n";
+      "<th>RMS heading, global (&deg;)</th><th>Frames localised</th><th>Frames with no reference</th>"
+      "<th>Mean inliers per localised frame, by cue</th></tr>\n";
   for (const TraverseResult& t : r.traverses) {
     const double pct = t.frames > 0 ? 100.0 * t.localised_frames / t.frames : 0;
     out += "<tr>" + cell(t.name, true) + cell(t.condition, true) + cell(t.policy, true) + cell(std::to_string(t.np)) +
@@ -49,7 +57,7 @@ std::string summary_table(const EvalReport& r) {
            cell(fmt("%.3f", t.rms_longitudinal_m)) + cell(fmt("%.3f", t.rms_longitudinal_global_m)) +
            cell(fmt("%.3f", t.rms_heading_deg)) + cell(fmt("%.3f", t.rms_heading_global_deg)) +
            cell(std::to_string(t.localised_frames) + " / " + std::to_string(t.frames) + " (" + fmt("%.1f", pct) + " %)") +
-           cell(std::to_string(t.frames_without_reference)) + "</tr>\n";
+           cell(std::to_string(t.frames_without_reference)) + cell(inliers_by_cue(t), true) + "</tr>\n";
   }
   return out + "</table>\n";
 }
@@ -118,7 +126,8 @@ std::string report_html(const EvalReport& r) {
   if (const std::string heat = nvsn_svg(r.nvsn); !heat.empty()) {
     out += section("N-vs-N (&sect;6.4.1)",
                    "Cell (map i, live j): portion of live traverse j driven more than 20 m without localising, "
-                   "with a map of experience i alone. Grey: not run.",
+                   "with a map of experience i alone. Grey: not run. Mean of the off-diagonal cells: " +
+                       fmt("%.3f", mean_offdiag(r.nvsn)) + ".",
                    heat);
   }
   out += trajectories(r);

@@ -1,0 +1,110 @@
+#pragma once
+// The frame's point cues (thesis §7.2, fig. 7.3): BRIEF and SURF, each on the grayscale image and on
+// the illumination-invariant image (§2.5), every feature with its stereo landmark. BRIEF-gray is VO's
+// own features (VO tracks on it); the other three are extracted here from the same stereo pair. What
+// the localiser matches, what a map node stores and what the pod journal records all come from this
+// one place. Everything is allocated by the constructor; extract() allocates nothing.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "core/camera/stereo_calib.h"
+#include "core/common/fixed_vector.h"
+#include "core/features/fast.h"
+#include "core/features/grid_bucketing.h"
+#include "core/features/surf.h"
+#include "core/image/blur.h"
+#include "core/image/illumination_invariant.h"
+#include "core/localise/node_matcher.h"
+#include "core/vo/stereo_depth.h"
+#include "core/vo/visual_odometry.h"
+
+namespace dub4 {
+
+struct PointCueConfig {
+  // Which cues are extracted (index: FeatureType 0..3) and how many features each keeps per frame,
+  // which is also the most a map node stores of it. brief-gray is VO's (VoConfig::max_features caps it).
+  bool enabled[kPointCueCount] = {true, true, true, true};
+  int capacity[kPointCueCount] = {1500, 600, 300, 300};
+  // BRIEF on the invariant image: FAST, bucketing, smoothing as VO does on the grayscale one.
+  FastConfig fast{8, 16, true};
+  BucketConfig buckets{12, 8, 6};
+  BlurConfig blur;
+  // SURF (both images).
+  SurfConfig surf;
+  StereoDepthConfig stereo;
+  // 8-bit invariant image: 128 + gain * F (illumination_invariant_u8); alpha comes from the calibration.
+  float invariant_gain = 64;
+  float invariant_floor = 0.5f;
+};
+
+// The cues' features of one frame: live[i] (image position, cue, descriptor) and landmark[i], its
+// stereo point in the frame's vehicle coordinates (w = 0: no stereo depth). Grouped by cue, in cue order.
+struct CueFrameView {
+  int count = 0;
+  const LiveFeature* live = nullptr;
+  const Eigen::Vector4f* landmark = nullptr;
+};
+
+class PointCues {
+ public:
+  // channels: the camera's (1 = monochrome: the invariant cues are off, see invariant_available()).
+  PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels);
+
+  // The cues this extractor produces: enabled in the config and possible with this camera.
+  bool active(FeatureType t) const;
+  // False on a monochrome camera (or one without an invariance alpha): the invariant cues are off.
+  bool invariant_available() const { return invariant_ok_; }
+  // Largest feature count of one frame, over all active cues.
+  int capacity() const { return int(live_.capacity()); }
+
+  // left/right: the stereo pair VO was given for this frame; vo: VO's view of it (VoFrameView).
+  void extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo);
+  CueFrameView view() const { return {int(live_.size()), live_.data(), landmark_.data()}; }
+  int count(FeatureType t) const { return count_[int(t)]; }
+
+ private:
+  void add_brief_invariant();
+  void add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l, ConstImageU8 smooth_r);
+  void add_landmarks(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
+                     ConstImageU8 smooth_r, std::size_t first);
+
+  PointCueConfig cfg_;
+  StereoCalib calib_;
+  StereoGeometry geom_;
+  bool on_[kPointCueCount] = {};
+  bool invariant_ok_ = false;
+  InvariantConfig inv_cfg_;
+  InvariantTables inv_tables_;
+  BriefPattern pattern_;
+  int w_, h_;
+  std::vector<std::uint8_t> gray_l_, gray_r_, inv_l_, inv_r_, smooth_gl_, smooth_gr_, smooth_il_, smooth_ir_;
+  std::vector<std::uint8_t> fast_scratch_;
+  std::vector<std::uint16_t> blur_scratch_;
+  BoundedVector<Keypoint> raw_, kps_;
+  BoundedVector<SurfKeypoint> surf_kps_;
+  BoundedVector<SurfDescriptor> surf_desc_;
+  BoundedVector<StereoMatch> matches_;
+  BoundedVector<Eigen::Vector4d> depth_;
+  std::unique_ptr<SurfExtractor> surf_;
+  BoundedVector<LiveFeature> live_;
+  BoundedVector<Eigen::Vector4f> landmark_;
+  int count_[kFeatureTypeCount] = {};
+};
+
+// Calls emit(const MapLandmark&) for each feature a map node keeps (those with stereo depth), in
+// frame order; stops early when emit returns false. One definition for the host's map builder and the
+// pod's journal.
+template <typename Emit>
+void for_each_node_landmark(const CueFrameView& f, Emit&& emit) {
+  for (int k = 0; k < f.count; ++k) {
+    if (f.landmark[k].w() == 0) continue;
+    MapLandmark l;
+    l.X = f.landmark[k];
+    l.type = f.live[k].type;
+    l.descriptor = f.live[k].descriptor;
+    if (!emit(l)) return;
+  }
+}
+
+}  // namespace dub4
