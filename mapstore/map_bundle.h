@@ -17,8 +17,8 @@
 namespace dub4::mapstore {
 
 struct BundleCapacity {
-  std::uint32_t cache_nodes = 1024;           // nodes held in memory at once
-  std::uint32_t max_landmarks_per_node = 1500;  // slot size; a bundle with larger nodes is refused
+  std::uint32_t cache_nodes = 512;            // nodes held in memory at once
+  std::uint32_t max_landmarks_per_node = 2700;  // slot size (every point cue); a bundle with larger nodes is refused
   std::uint32_t max_region_nodes = 4096;      // most nodes one prefetch region may hold
 };
 

@@ -33,6 +33,11 @@ dub4_test(test_features features/test_image_ops.cpp features/test_fast.cpp featu
           features/test_brief.cpp features/test_no_alloc.cpp)
 target_link_libraries(test_features PRIVATE dub4_core)
 
+# SURF-style blobs; its own binary because it counts allocations (tests/vo/alloc_counter.h replaces
+# operator new and malloc, which test_features' no-allocation test does its own way).
+dub4_test(test_surf features/test_surf.cpp)
+target_link_libraries(test_surf PRIVATE dub4_core)
+
 dub4_test(test_vo_parts vo/test_stereo_and_alignment.cpp vo/test_vo_kitti.cpp)
 target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)
 
@@ -64,6 +69,10 @@ target_link_libraries(test_can PRIVATE dub4_can dub4_can_messages)
 target_include_directories(test_can PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
 dub4_test(test_node_matcher localise/test_node_matcher.cpp)
+# The point cues on a few rendered frames (its own binary: alloc_counter.h replaces malloc).
+dub4_test(test_point_cues localise/test_point_cues.cpp)
+target_link_libraries(test_point_cues PRIVATE dub4_host dub4_sim dub4_core)
+target_include_directories(test_point_cues PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 target_link_libraries(test_node_matcher PRIVATE dub4_core)
 target_include_directories(test_node_matcher PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 

@@ -44,7 +44,7 @@ struct LocaliserConfig {
   std::uint32_t max_candidates = 512;    // |Y|
   std::uint32_t max_attempts = 16;       // N_p * N_r per frame
   std::uint32_t max_workers = 4;         // matchers, one per worker thread
-  int max_live = 1500, max_landmarks = 2000;
+  int max_live = 2700, max_landmarks = 2700;  // every point cue: 1500 + 600 + 300 + 300 (PointCueConfig)
   std::uint32_t max_path_edges = 1 << 18, max_paths = 1024;
   // Behaviour.
   double search_radius_m = 12;           // r of the breadth-first search

@@ -30,16 +30,57 @@ bool cue_on(const PointCueConfig& cfg, int t, bool invariant_ok) {
   return cfg.enabled[t] && cfg.capacity[t] > 0 && (invariant_ok || !is_invariant(FeatureType(t)));
 }
 
-std::size_t total_capacity(const PointCueConfig& cfg, bool invariant_ok) {
-  int n = 0;
-  for (int t = 0; t < kPointCueCount; ++t)
-    if (cue_on(cfg, t, invariant_ok)) n += cfg.capacity[t];
-  return std::size_t(std::max(n, 1));
-}
-
 }  // namespace
 
+// Every buffer's size, from the configuration and the camera: the constructor allocates exactly these,
+// and buffer_bytes() adds them up for the memory budget.
+struct PointCues::Sizes {
+  bool on[kPointCueCount] = {};
+  bool gray = false, inv = false, smooth_gray = false, fast = false, surf = false;
+  std::size_t px = 0, raw = 1, kps = 1, surf_kps = 1, live = 1, blur = 0;
+  SurfConfig surf_cfg;
+
+  Sizes(const StereoCalib& calib, const PointCueConfig& cfg, int channels) {
+    const bool inv_ok = invariant_possible(calib, channels);
+    int total = 0, kp = 0, skp = 0;
+    for (int t = 0; t < kPointCueCount; ++t) {
+      on[t] = cue_on(cfg, t, inv_ok);
+      if (!on[t]) continue;
+      total += cfg.capacity[t];
+      if (t != int(FeatureType::BriefGray)) kp = std::max(kp, cfg.capacity[t]);
+      if (is_surf(FeatureType(t))) skp = std::max(skp, cfg.capacity[t]);
+    }
+    px = std::size_t(std::max(calib.width, 0)) * std::size_t(std::max(calib.height, 0));
+    gray = channels == 3;
+    inv = on[int(FeatureType::BriefInvariant)] || on[int(FeatureType::SurfInvariant)];
+    smooth_gray = on[int(FeatureType::SurfGray)];
+    fast = on[int(FeatureType::BriefInvariant)];
+    surf = skp > 0;
+    raw = std::size_t(std::max(1, fast ? cfg.capacity[1] * 16 : 1));
+    kps = std::size_t(std::max(1, kp));
+    surf_kps = std::size_t(std::max(1, skp));
+    live = std::size_t(std::max(1, total));
+    blur = blur_scratch_size(calib.width);
+    surf_cfg = cfg.surf;
+    surf_cfg.max_keypoints = int(surf_kps);
+  }
+};
+
+std::uint64_t PointCues::buffer_bytes(const StereoCalib& calib, const PointCueConfig& cfg, int channels) {
+  const Sizes z(calib, cfg, channels);
+  std::uint64_t b = z.raw * sizeof(Keypoint) +
+                    z.kps * (sizeof(Keypoint) + sizeof(StereoMatch) + sizeof(Eigen::Vector4d)) +
+                    z.surf_kps * (sizeof(SurfKeypoint) + sizeof(SurfDescriptor)) +
+                    z.live * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f)) + z.blur * sizeof(std::uint16_t);
+  b += z.px * ((z.gray ? 2 : 0) + (z.inv ? 4 : 0) + (z.smooth_gray ? 2 : 0) + (z.fast ? 1 : 0));
+  if (z.surf) b += sizeof(SurfExtractor) + SurfExtractor::buffer_bytes(calib.width, calib.height, z.surf_cfg);
+  return b;
+}
+
 PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels)
+    : PointCues(calib, cfg, channels, Sizes(calib, cfg, channels)) {}
+
+PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels, const Sizes& z)
     : cfg_(cfg),
       calib_(calib),
       geom_{calib.fx, calib.fy, calib.cx, calib.cy, calib.baseline},
@@ -49,28 +90,21 @@ PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int ch
       pattern_(make_brief_pattern()),
       w_(calib.width),
       h_(calib.height),
-      raw_(std::size_t(std::max(1, cfg.capacity[1] * 16))),
-      kps_(std::size_t(std::max({1, cfg.capacity[1], cfg.capacity[2], cfg.capacity[3]}))),
-      surf_kps_(std::size_t(std::max({1, cfg.capacity[2], cfg.capacity[3]}))),
-      surf_desc_(surf_kps_.capacity()),
-      matches_(kps_.capacity()),
-      depth_(kps_.capacity()),
-      live_(total_capacity(cfg, invariant_possible(calib, channels))),
-      landmark_(live_.capacity()) {
-  for (int t = 0; t < kPointCueCount; ++t) on_[t] = cue_on(cfg, t, invariant_ok_);
-  const std::size_t px = std::size_t(w_) * std::size_t(h_);
-  if (channels == 3) gray_l_.resize(px), gray_r_.resize(px);
-  const bool any_surf = on_[int(FeatureType::SurfGray)] || on_[int(FeatureType::SurfInvariant)];
-  const bool any_inv = on_[int(FeatureType::BriefInvariant)] || on_[int(FeatureType::SurfInvariant)];
-  if (any_inv) inv_l_.resize(px), inv_r_.resize(px), smooth_il_.resize(px), smooth_ir_.resize(px);
-  if (on_[int(FeatureType::SurfGray)]) smooth_gl_.resize(px), smooth_gr_.resize(px);
-  if (on_[int(FeatureType::BriefInvariant)]) fast_scratch_.resize(px);
-  blur_scratch_.resize(blur_scratch_size(w_));
-  if (any_surf) {
-    SurfConfig sc = cfg.surf;
-    sc.max_keypoints = int(surf_kps_.capacity());
-    surf_ = std::make_unique<SurfExtractor>(w_, h_, sc);
-  }
+      raw_(z.raw),
+      kps_(z.kps),
+      surf_kps_(z.surf_kps),
+      surf_desc_(z.surf_kps),
+      matches_(z.kps),
+      depth_(z.kps),
+      live_(z.live),
+      landmark_(z.live) {
+  for (int t = 0; t < kPointCueCount; ++t) on_[t] = z.on[t];
+  if (z.gray) gray_l_.resize(z.px), gray_r_.resize(z.px);
+  if (z.inv) inv_l_.resize(z.px), inv_r_.resize(z.px), smooth_il_.resize(z.px), smooth_ir_.resize(z.px);
+  if (z.smooth_gray) smooth_gl_.resize(z.px), smooth_gr_.resize(z.px);
+  if (z.fast) fast_scratch_.resize(z.px);
+  blur_scratch_.resize(z.blur);
+  if (z.surf) surf_ = std::make_unique<SurfExtractor>(w_, h_, z.surf_cfg);
 }
 
 bool PointCues::active(FeatureType t) const { return int(t) < kPointCueCount && on_[int(t)]; }
@@ -98,7 +132,22 @@ void PointCues::add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, C
   add_landmarks(t, left, right, smooth_l, smooth_r, first);
 }
 
+void PointCues::add_surf_gray(ConstImageU8 gl, ConstImageU8 gr) {
+  if (on_[int(FeatureType::SurfGray)]) {
+    const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
+    if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, blur_scratch_), blur(gr, sr, cfg_.blur, blur_scratch_);
+    add_surf(FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
+  }
+}
+
 void PointCues::extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
+  extract_cues(left, right, vo);
+  const float r2 = cfg_.max_landmark_range_m * cfg_.max_landmark_range_m;
+  for (Eigen::Vector4f& X : landmark_)
+    if (X.w() != 0 && X.head<3>().squaredNorm() > r2 * X.w() * X.w()) X.setZero();
+}
+
+void PointCues::extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
   live_.clear();
   landmark_.clear();
   for (int& c : count_) c = 0;
@@ -124,13 +173,12 @@ void PointCues::extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView
   } else if (left.channels != 1) {
     return;
   }
-  if (on_[int(FeatureType::SurfGray)]) {
-    const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
-    if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, blur_scratch_), blur(gr, sr, cfg_.blur, blur_scratch_);
-    add_surf(FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
-  }
+  // In cue order: brief-inv, surf-gray, surf-inv.
   const bool inv = (on_[int(FeatureType::BriefInvariant)] || on_[int(FeatureType::SurfInvariant)]) && left.channels == 3;
-  if (!inv) return;
+  if (!inv) {
+    add_surf_gray(gl, gr);
+    return;
+  }
   const ImageU8 il = make_view(inv_l_.data(), w_, h_), ir = make_view(inv_r_.data(), w_, h_);
   illumination_invariant_u8(left, il, inv_cfg_, inv_tables_);
   illumination_invariant_u8(right, ir, inv_cfg_, inv_tables_);
@@ -155,6 +203,7 @@ void PointCues::extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView
     landmark_.resize(live_.size());
     add_landmarks(FeatureType::BriefInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr), first);
   }
+  add_surf_gray(gl, gr);
   if (on_[int(FeatureType::SurfInvariant)]) add_surf(FeatureType::SurfInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr));
 }
 

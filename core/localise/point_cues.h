@@ -36,6 +36,10 @@ struct PointCueConfig {
   // 8-bit invariant image: 128 + gain * F (illumination_invariant_u8); alpha comes from the calibration.
   float invariant_gain = 64;
   float invariant_floor = 0.5f;
+  // Stereo points further than this from the vehicle count as without depth (a node does not keep
+  // them): at a few pixels of disparity their depth is too poor to localise with, and the matcher
+  // does not try landmarks beyond NodeMatchConfig::max_range_m of the live camera anyway.
+  float max_landmark_range_m = 60;
 };
 
 // The cues' features of one frame: live[i] (image position, cue, descriptor) and landmark[i], its
@@ -50,6 +54,8 @@ class PointCues {
  public:
   // channels: the camera's (1 = monochrome: the invariant cues are off, see invariant_available()).
   PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels);
+  // What the constructor allocates for this configuration and camera (the pod's memory budget).
+  static std::uint64_t buffer_bytes(const StereoCalib& calib, const PointCueConfig& cfg, int channels);
 
   // The cues this extractor produces: enabled in the config and possible with this camera.
   bool active(FeatureType t) const;
@@ -64,7 +70,10 @@ class PointCues {
   int count(FeatureType t) const { return count_[int(t)]; }
 
  private:
-  void add_brief_invariant();
+  struct Sizes;
+  void extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo);
+  void add_surf_gray(ConstImageU8 gray_left, ConstImageU8 gray_right);
+  PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels, const Sizes& sizes);
   void add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l, ConstImageU8 smooth_r);
   void add_landmarks(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
                      ConstImageU8 smooth_r, std::size_t first);

@@ -131,6 +131,14 @@ PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width, int ima
   b.map_search = graph_search_bytes(4 * u64(cfg.map.capacity.max_region_nodes));
   b.localiser = localiser_bytes(cfg.localiser, w, h);
   b.vo = vo_bytes(cfg.vo, w, h);
+  {
+    // A colour camera (the invariant cues on): the larger of the two a camera can give.
+    StereoCalib colour;
+    colour.width = int(w);
+    colour.height = int(h);
+    colour.invariance_alpha = 0.5;
+    b.cues = PointCues::buffer_bytes(colour, cfg.cues, 3);
+  }
   if (!cfg.journal.path.empty()) b.journal = journal_bytes(cfg.journal.capacity);
   b.records = records_bytes(cfg.pod);
   return b;

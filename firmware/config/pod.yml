@@ -182,9 +182,9 @@ localiser:
   # capacity: node matchers, at least one per pool thread. [1, 64]
   max_workers: 4
   # capacity: live features per attempt. [1, 65536]
-  max_live: 1500
+  max_live: 2700
   # capacity: map landmarks per attempt. [1, 65536]
-  max_landmarks: 2000
+  max_landmarks: 2700
   # capacity: path memory edges, loaded and recorded. [1, 67108864]
   max_path_edges: 262144
   # capacity: paths in path memory. [1, 1048576]
@@ -285,9 +285,9 @@ map:
   # pod map bundle file; empty: not set
   path: ""
   # capacity: map nodes held in memory at once. [1, 1048576]
-  cache_nodes: 1024
+  cache_nodes: 512
   # capacity: landmarks per cached node; a bundle with larger nodes is refused. [1, 65536]
-  max_landmarks_per_node: 1500
+  max_landmarks_per_node: 2700
   # capacity: nodes one prefetch region may hold. [1, 1048576]
   max_region_nodes: 4096
   # nodes within this distance of the robot are loaded, metres. (0, 1000]
@@ -315,9 +315,9 @@ journal:
   # capacity: nodes per recorded experience. [1, 1048576]
   max_nodes_per_experience: 256
   # capacity: landmarks per recorded node. [1, 65536]
-  max_landmarks_per_node: 1500
+  max_landmarks_per_node: 2700
   # capacity: one experience slot's landmark arena. [1, 67108864]
-  max_landmarks_per_experience: 128000
+  max_landmarks_per_experience: 256000
   # capacity: path edges waiting for the writer. [1, 67108864]
   max_path_edges: 8192
   # the writer wakes once this many path edges wait. [1, 67108864]

@@ -45,17 +45,24 @@ std::vector<std::string> validate_pod_config(const PodConfig& c) {
   if (c.vo.max_features > c.vo.max_raw_corners)
     problems.push_back(compared("vo.max_features", c.vo.max_features, ">", "vo.max_raw_corners",
                                 c.vo.max_raw_corners, "bucketing can only keep corners that were detected"));
-  if (c.vo.max_features > c.localiser.max_live)
-    problems.push_back(compared("vo.max_features", c.vo.max_features, ">", "localiser.max_live", c.localiser.max_live,
-                                "live features beyond max_live would never be matched against the map"));
+  // Every enabled point cue's features of one frame (brief-gray: VO's, at most vo.max_features).
+  long long cue_features = 0;
+  for (int t = 0; t < kPointCueCount; ++t)
+    if (c.cues.enabled[t])
+      cue_features += t == int(FeatureType::BriefGray) ? std::min(c.cues.capacity[t], c.vo.max_features) : c.cues.capacity[t];
+  if (cue_features > c.localiser.max_live)
+    problems.push_back(compared("point cue features per frame (cues.*.capacity)", cue_features, ">", "localiser.max_live",
+                                c.localiser.max_live, "live features beyond max_live would never be matched against the map"));
+  if (const char* why = surf_config_error(c.cues.surf)) problems.push_back(std::string("cues.surf: ") + why);
   if (c.map.capacity.max_landmarks_per_node > std::uint32_t(std::max(c.localiser.max_landmarks, 0)))
     problems.push_back(compared("map.max_landmarks_per_node", c.map.capacity.max_landmarks_per_node, ">",
                                 "localiser.max_landmarks", c.localiser.max_landmarks,
                                 "a cached node's landmarks beyond max_landmarks would never be matched"));
   const journal::JournalCapacity& j = c.journal.capacity;
-  if (j.max_landmarks_per_node < c.vo.max_features)
-    problems.push_back(compared("journal.max_landmarks_per_node", j.max_landmarks_per_node, "<", "vo.max_features",
-                                c.vo.max_features, "a recorded node would lose landmarks"));
+  if (j.max_landmarks_per_node < cue_features)
+    problems.push_back(compared("journal.max_landmarks_per_node", j.max_landmarks_per_node, "<",
+                                "point cue features per frame (cues.*.capacity)", cue_features,
+                                "a recorded node would lose landmarks"));
   if (j.max_landmarks_per_experience < j.max_landmarks_per_node)
     problems.push_back(compared("journal.max_landmarks_per_experience", j.max_landmarks_per_experience, "<",
                                 "journal.max_landmarks_per_node", j.max_landmarks_per_node,

@@ -27,8 +27,8 @@ inline NodeRef journal_node(std::uint32_t experience, std::uint32_t sequence) {
 struct JournalCapacity {
   int max_pending_experiences = 4;    // ended experiences waiting for the writer (one more can be recording)
   int max_nodes_per_experience = 256;
-  int max_landmarks_per_node = 1500;
-  int max_landmarks_per_experience = 256 * 500;  // one slot's landmark arena: 8 MB at 64 bytes each
+  int max_landmarks_per_node = 2700;  // every point cue (PointCueConfig capacities)
+  int max_landmarks_per_experience = 256 * 1000;  // one slot's landmark arena: 22 MB at 88 bytes each
   int max_path_edges = 8192;          // path edges waiting for the writer
   int path_batch = 64;                // the writer wakes once this many path edges wait...
   int flush_interval_ms = 1000;       // ...or after this long, so path memory reaches the flash anyway

@@ -60,6 +60,7 @@ StereoCalib calib() {
   c.cx = 320;
   c.cy = 240;
   c.baseline = 0.5;
+  c.invariance_alpha = invariance_alpha_from_wavelengths(470, 540, 620);  // a colour camera: every cue on
   return c;
 }
 
@@ -92,7 +93,8 @@ PodConfig small_pod() {
                         "localiser.max_path_edges=5000", "localiser.max_paths=40", "localiser.window_T=7",
                         "vo.max_features=500", "vo.max_raw_corners=2000", "journal.max_pending_experiences=1",
                         "journal.max_nodes_per_experience=32", "journal.max_landmarks_per_experience=8000",
-                        "journal.max_path_edges=300"})
+                        "journal.max_path_edges=300", "cues.brief_inv.capacity=200", "cues.surf_gray.capacity=100",
+                        "cues.surf_inv.enabled=false"})
     EXPECT_TRUE(apply_override(o, cfg, error)) << error;
   return cfg;
 }
@@ -109,10 +111,11 @@ TEST_P(MemoryBudgetOf, EachTermMatchesItsConstructor) {
                }),
                "localiser");
   expect_close(b.vo, bytes_allocated_by([&] { return std::make_unique<VisualOdometry>(calib(), cfg.vo); }), "vo");
+  expect_close(b.cues, bytes_allocated_by([&] { return std::make_unique<PointCues>(calib(), cfg.cues, 3); }), "cues");
   expect_close(b.journal,
                bytes_allocated_by([&] { return std::make_unique<journal::PodJournal>(cfg.journal.capacity); }),
                "journal");
-  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.journal + b.records);
+  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.cues + b.journal + b.records);
   EXPECT_EQ(pod_memory_budget_bytes(cfg, kWidth, kHeight), b.total());
 }
 

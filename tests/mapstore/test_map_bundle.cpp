@@ -34,7 +34,12 @@ std::vector<MapLandmark> node_landmarks(std::uint32_t node, int n) {
   for (int i = 0; i < n; ++i) {
     v[std::size_t(i)].X = Eigen::Vector4f(std::fabs(u(rng)) + 1, u(rng), u(rng) * 0.1f, i % 17 ? 1.f : 0.f);
     if (i % 17 == 0) v[std::size_t(i)].X.head<3>().normalize();
-    for (auto& w : v[std::size_t(i)].descriptor.brief.bits) w = (std::uint64_t(rng()) << 32) | rng();
+    // Every point cue, in cue order (as the writer orders them): BRIEF's bits and SURF's int8 values.
+    v[std::size_t(i)].type = FeatureType(i * kPointCueCount / n);
+    if (is_surf(v[std::size_t(i)].type))
+      for (auto& x : v[std::size_t(i)].descriptor.surf.v) x = std::int8_t(int(rng() % 255) - 127);
+    else
+      for (auto& w : v[std::size_t(i)].descriptor.brief.bits) w = (std::uint64_t(rng()) << 32) | rng();
   }
   return v;
 }
@@ -96,7 +101,11 @@ TEST(MapBundle, RoundTripsWithinQuantisationAndSearchesInPlace) {
       // 16 bits over +-41 m: half a quantum is 0.63 mm; directions to 1/32767.
       EXPECT_EQ(c->landmarks[k].X.w(), truth[k].X.w());
       EXPECT_LT((c->landmarks[k].X.head<3>() - truth[k].X.head<3>()).cwiseAbs().maxCoeff(), 0.0007f);
-      EXPECT_EQ(c->landmarks[k].descriptor.brief.bits, truth[k].descriptor.brief.bits);
+      ASSERT_EQ(c->landmarks[k].type, truth[k].type);
+      if (is_surf(truth[k].type))
+        EXPECT_EQ(c->landmarks[k].descriptor.surf.v, truth[k].descriptor.surf.v);
+      else
+        EXPECT_EQ(c->landmarks[k].descriptor.brief.bits, truth[k].descriptor.brief.bits);
     }
   }
   EXPECT_EQ(b.node(0), nullptr);  // 250 m away: never loaded

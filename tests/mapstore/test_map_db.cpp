@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/common/crc32.h"
 #include "core/graph/graph_search.h"
 #include "mapstore/map_db.h"
 
@@ -34,6 +35,18 @@ std::vector<StoredLandmark> some_landmarks(int n, int seed) {
   for (int i = 0; i < n; ++i) {
     v[std::size_t(i)].X = Eigen::Vector4f(float(i), float(seed), 1.5f, i % 5 ? 1.0f : 0.0f);
     v[std::size_t(i)].descriptor.brief.bits = {std::uint64_t(i) * 77 + std::uint64_t(seed), 1, 2, 3};
+  }
+  return v;
+}
+
+// The same, of every point cue in turn (SURF with int8 values).
+std::vector<StoredLandmark> mixed_landmarks(int n, int seed) {
+  std::vector<StoredLandmark> v = some_landmarks(n, seed);
+  for (int i = 0; i < n; ++i) {
+    StoredLandmark& l = v[std::size_t(i)];
+    l.type = FeatureType(i % kPointCueCount);
+    if (is_surf(l.type))
+      for (std::size_t k = 0; k < l.descriptor.surf.v.size(); ++k) l.descriptor.surf.v[k] = std::int8_t((i * 7 + int(k) * 13 + seed) % 255 - 127);
   }
   return v;
 }
@@ -72,6 +85,76 @@ TEST(LandmarkBlob, RoundTripsAndDetectsCorruption) {
   EXPECT_NE(decode_landmarks(blob.data(), blob.size() - 3, back).find("size"), std::string::npos);
   blob[0] = 'X';
   EXPECT_NE(decode_landmarks(blob.data(), blob.size(), back).find("magic"), std::string::npos);
+}
+
+TEST(LandmarkBlob, EveryPointCueRoundTripsAndAVersionOneBlobStillDecodes) {
+  const auto lms = mixed_landmarks(41, 5);
+  const auto blob = encode_landmarks(lms);
+  EXPECT_EQ(blob.size(), landmark_blob_size(lms.data(), lms.size()));
+  std::vector<StoredLandmark> back;
+  ASSERT_EQ(decode_landmarks(blob.data(), blob.size(), back), "");
+  ASSERT_EQ(back.size(), lms.size());
+  for (std::size_t i = 0; i < lms.size(); ++i) {
+    ASSERT_EQ(back[i].type, lms[i].type) << i;
+    EXPECT_EQ(back[i].X, lms[i].X);
+    if (is_surf(lms[i].type)) EXPECT_EQ(back[i].descriptor.surf.v, lms[i].descriptor.surf.v) << i;
+    else EXPECT_EQ(back[i].descriptor.brief.bits, lms[i].descriptor.brief.bits) << i;
+  }
+  // A type without a point descriptor is refused, not written.
+  std::vector<StoredLandmark> patch = lms;
+  patch[3].type = FeatureType::Patch;
+  EXPECT_TRUE(encode_landmarks(patch).empty());
+  // Version 1 (before the point cues): BRIEF only, every entry 52 bytes. Maps built then still read.
+  const auto gray = some_landmarks(9, 2);
+  std::vector<std::uint8_t> v1 = {'D', 'L', 'M', 'K', 1, 0, 0, 0, 9, 0, 0, 0};
+  for (const StoredLandmark& l : gray) {
+    const auto* x = reinterpret_cast<const std::uint8_t*>(l.X.data());
+    v1.insert(v1.end(), x, x + 16);
+    v1.insert(v1.end(), {0, 0, 0, 0});
+    for (std::uint64_t w : l.descriptor.brief.bits)
+      for (int b = 0; b < 8; ++b) v1.push_back(std::uint8_t(w >> (8 * b)));
+  }
+  const std::uint32_t crc = crc32(v1.data(), v1.size());
+  for (int b = 0; b < 4; ++b) v1.push_back(std::uint8_t(crc >> (8 * b)));
+  ASSERT_EQ(decode_landmarks(v1.data(), v1.size(), back), "");
+  ASSERT_EQ(back.size(), gray.size());
+  for (std::size_t i = 0; i < gray.size(); ++i) {
+    EXPECT_EQ(back[i].type, FeatureType::BriefGray);
+    EXPECT_EQ(back[i].X, gray[i].X);
+    EXPECT_EQ(back[i].descriptor.brief.bits, gray[i].descriptor.brief.bits);
+  }
+}
+
+TEST(MapDb, ASchemaOneMapIsMigratedAndItsExperiencesSayBriefGray) {
+  const std::string path = temp_db("migrate");
+  {
+    MapDb db;
+    ASSERT_TRUE(db.open(path, true).ok);
+    write_chain(db, "old", 3);
+    ASSERT_TRUE(db.commit_experience().ok);
+  }
+  {  // back to what a version-1 build wrote: no cues column, user_version 1
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, "ALTER TABLE experiences DROP COLUMN cues; PRAGMA user_version = 1;", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  MapDb db;
+  ASSERT_TRUE(db.open(path, false).ok);
+  EXPECT_EQ(db.schema_version(), kSchemaVersion);
+  std::vector<ExperienceInfo> exps;
+  ASSERT_TRUE(db.experiences(exps).ok);
+  ASSERT_EQ(exps.size(), 1u);
+  EXPECT_EQ(exps[0].cues, "brief-gray");
+  // A new experience records the cues its landmarks hold.
+  std::int64_t exp = 0, node = 0;
+  ASSERT_TRUE(db.begin_experience("new", "night", "test", exp).ok);
+  ASSERT_TRUE(db.add_node(exp, 0, 0, node).ok);
+  ASSERT_TRUE(db.put_landmarks(node, mixed_landmarks(8, 1)).ok);
+  ASSERT_TRUE(db.commit_experience().ok);
+  ASSERT_TRUE(db.experiences(exps).ok);
+  EXPECT_EQ(exps[1].cues, "brief-gray,brief-inv,surf-gray,surf-inv");
 }
 
 TEST(MapDb, ExperiencesPersistAndLoadIntoGraphSearch) {
