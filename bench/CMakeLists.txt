@@ -67,3 +67,22 @@ target_link_libraries(bench_merge_closures PRIVATE dub4_pod dub4_host dub4_sim d
 # Compressed stereo logs: bytes per km per condition and decode time per stereo frame (issue #10).
 add_executable(bench_log_codec bench_log_codec.cpp)
 target_link_libraries(bench_log_codec PRIVATE dub4_sim dub4_hal dub4_core dub4_warnings)
+
+# SURF-style blobs (issue 11): speed on a log's frames and Graffiti repeatability. bench_surf_sift, a
+# peer bench (DUB4_PEER_BENCH), adds OpenCV SIFT from features2d; it needs no Ceres.
+add_executable(bench_surf bench_surf.cpp)
+target_link_libraries(bench_surf PRIVATE dub4_core dub4_hal dub4_host dub4_warnings)
+if(DUB4_PEER_BENCH)
+  if(DUB4_PEER_OPENCV_INCLUDE_DIR AND DUB4_PEER_OPENCV_features2d_LIBRARY AND DUB4_PEER_OPENCV_imgproc_LIBRARY
+     AND DUB4_PEER_OPENCV_flann_LIBRARY)
+    add_executable(bench_surf_sift bench_surf.cpp)
+    target_include_directories(bench_surf_sift SYSTEM PRIVATE ${DUB4_PEER_OPENCV_INCLUDE_DIR})
+    target_compile_definitions(bench_surf_sift PRIVATE DUB4_BENCH_SURF_SIFT=1)
+    target_link_libraries(bench_surf_sift PRIVATE dub4_core dub4_hal dub4_host dub4_warnings
+                          ${DUB4_PEER_OPENCV_features2d_LIBRARY} ${DUB4_PEER_OPENCV_flann_LIBRARY}
+                          ${DUB4_PEER_OPENCV_imgproc_LIBRARY})
+  else()
+    message(WARNING "DUB4_PEER_BENCH is ON but OpenCV features2d was not found: bench_surf_sift is skipped "
+                    "(Debian: apt-get install libopencv-features2d-dev).")
+  endif()
+endif()

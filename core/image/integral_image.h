@@ -22,4 +22,11 @@ inline std::uint32_t box_sum(ConstImageU32 ii, int x0, int y0, int x1, int y1) {
   return bottom[x1] - bottom[x0] - top[x1] + top[x0];
 }
 
+// The same table split by column parity, for filters sampled at every second pixel (SURF's
+// Fast-Hessian, core/features/surf.h): even(i, y) = ii(2i, y) and odd(i, y) = ii(2i + 1, y), so
+// that the lookups ii(2j + d, y) of consecutive samples j are contiguous in one of the two.
+// even must be (src.width / 2 + 1) x (src.height + 1), odd (src.width + 1) / 2 x (src.height + 1).
+// Same wrap-around rule as integral_image(). False on a shape mismatch.
+bool integral_image_deinterleaved(ConstImageU8 src, ImageU32 even, ImageU32 odd);
+
 }  // namespace dub4
