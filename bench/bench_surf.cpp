@@ -5,9 +5,11 @@
 //     detect + compute on the same frames of the first log.
 //  3. Repeatability on Graffiti graf1 -> graf3 with H1to3p (Debian opencv-doc), Mikolajczyk's
 //     protocol (see repeatability() below), ours and (peer build) SIFT's, best 1000 keypoints each.
-// Usage: bench_surf [--log DIR]... [--frames N] [--graf DIR]
+// Usage: bench_surf [--log DIR]... [--frames N] [--repeat R] [--graf DIR | --no-graf]
 //   --log DIR   a stereo log (hal/log/stereo_log.h); repeatable. Default: /work/logs/overcast-1000m-s0.
 //   --frames N  frames per log, evenly spaced over it (default 200).
+//   --repeat R  also times each frame R times and reports the median over frames of each frame's
+//               best run (the time without other processes' interference, for A/B comparisons).
 //   --graf DIR  holds graf1.png, graf3.png, H1to3p.xml (default /usr/share/doc/opencv-doc/examples/data).
 #include <algorithm>
 #include <chrono>
@@ -268,7 +270,7 @@ std::vector<Circle> sift_circles(const Gray& img, int n) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> logs;
-  int frames = 200;
+  int frames = 200, repeat = 1;
   std::string graf = "/usr/share/doc/opencv-doc/examples/data";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -276,10 +278,14 @@ int main(int argc, char** argv) {
       logs.push_back(argv[++i]);
     else if (a == "--frames" && i + 1 < argc)
       frames = std::atoi(argv[++i]);
+    else if (a == "--repeat" && i + 1 < argc)
+      repeat = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--no-graf")
+      graf.clear();
     else if (a == "--graf" && i + 1 < argc)
       graf = argv[++i];
     else {
-      std::fprintf(stderr, "usage: bench_surf [--log DIR]... [--frames N] [--graf DIR]\n");
+      std::fprintf(stderr, "usage: bench_surf [--log DIR]... [--frames N] [--repeat R] [--graf DIR | --no-graf]\n");
       return 2;
     }
   }
@@ -309,15 +315,31 @@ int main(int argc, char** argv) {
     std::vector<SurfKeypoint> kps(std::size_t(cfg.max_keypoints));
     std::vector<SurfDescriptor> desc(kps.size());
     for (int warm = 0; warm < 5; ++warm) surf.extract(imgs[0].view(), kps.data(), desc.data(), int(kps.size()));
-    std::vector<double> ms, cpu_ms, counts, cands;
+    std::vector<double> ms, cpu_ms, best_ms, counts, cands;
+    std::uint64_t hash = 1469598103934665603ull;  // FNV-1a over every keypoint field and descriptor byte
+    auto mix = [&hash](const void* data, std::size_t n) {
+      for (std::size_t i = 0; i < n; ++i) hash = (hash ^ static_cast<const std::uint8_t*>(data)[i]) * 1099511628211ull;
+    };
     for (const Gray& g : imgs) {
       const double c0 = thread_cpu_ms();
       const auto t0 = Clock::now();
       const int n = surf.extract(g.view(), kps.data(), desc.data(), int(kps.size()));
       ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       cpu_ms.push_back(thread_cpu_ms() - c0);
+      double best = ms.back();
+      for (int r = 1; r < repeat; ++r) {
+        const auto t1 = Clock::now();
+        surf.extract(g.view(), kps.data(), desc.data(), int(kps.size()));
+        best = std::min(best, std::chrono::duration<double, std::milli>(Clock::now() - t1).count());
+      }
+      best_ms.push_back(best);
       counts.push_back(n);
       cands.push_back(surf.last_candidates());
+      for (int k = 0; k < n; ++k) {
+        const SurfKeypoint& kp = kps[std::size_t(k)];
+        mix(&kp.x, sizeof kp.x), mix(&kp.y, sizeof kp.y), mix(&kp.scale, sizeof kp.scale);
+        mix(&kp.response, sizeof kp.response), mix(&kp.laplacian, 1), mix(desc[std::size_t(k)].v.data(), 64);
+      }
     }
     std::printf("ours  %s: %zu frames %dx%d, extract (detect + describe) wall median %.3f ms, p99 %.3f ms; "
                 "thread CPU median %.3f ms, p99 %.3f ms; keypoints median %.0f (min %.0f); maxima above the floor "
@@ -325,6 +347,10 @@ int main(int argc, char** argv) {
                 logs[li].c_str(), imgs.size(), imgs[0].width, imgs[0].height, percentile(ms, 0.5), percentile(ms, 0.99),
                 percentile(cpu_ms, 0.5), percentile(cpu_ms, 0.99), percentile(counts, 0.5), percentile(counts, 0.0),
                 percentile(cands, 0.5));
+    std::printf("ours  %s: output hash %016llx\n", logs[li].c_str(), static_cast<unsigned long long>(hash));
+    if (repeat > 1)
+      std::printf("ours  %s: best of %d runs per frame: median %.3f ms, p99 %.3f ms\n", logs[li].c_str(), repeat,
+                  percentile(best_ms, 0.5), percentile(best_ms, 0.99));
     if (li == 0) first_frames = std::move(imgs);
   }
 
@@ -351,6 +377,7 @@ int main(int argc, char** argv) {
   }
 #endif
 
+  if (graf.empty()) return 0;
   // Graffiti 1 -> 3.
   Gray g1, g3;
   if (!load_png_gray(graf + "/graf1.png", g1) || !load_png_gray(graf + "/graf3.png", g3)) return 1;

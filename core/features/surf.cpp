@@ -196,6 +196,8 @@ SurfExtractor::SurfExtractor(int width, int height, const SurfConfig& cfg) : cfg
     }
   }
 
+  nms_row_len_ = std::size_t((width - 1) / P + 1);  // octave 0's columns, the most of any octave
+  nms_rows_.assign(9 * nms_row_len_, 0.f);
   const int cells = cfg.grid_cols * cfg.grid_rows;
   cell_count_.assign(std::size_t(cells), 0);
   cell_best_.resize(std::size_t(cells) * std::size_t(cfg.per_cell));
@@ -206,119 +208,123 @@ SurfExtractor::SurfExtractor(int width, int height, const SurfConfig& cfg) : cfg
   }
 }
 
+namespace {
+
+// det of one layer's row: out[c] for c in [c0, c1), sample c's tap t at row[c + off[t]]. Plain code
+// that the compiler vectorises (each tap is a contiguous stream over c); on x86-64 GCC also builds an
+// AVX2 clone, picked at load time when the CPU has it. Integer sums are exact and the float steps are
+// the same IEEE operations in every clone, so all clones give the same bits.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(DUB4_SURF_NO_AVX2_CLONE)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void hessian_row(const std::int32_t* __restrict row, const std::ptrdiff_t* __restrict off, int c0, int c1,
+                 float scale, float* __restrict out) {
+  std::ptrdiff_t o[32];
+  for (int t = 0; t < 32; ++t) o[t] = off[t];
+  const std::uint32_t* p = reinterpret_cast<const std::uint32_t*>(row);
+  for (int c = c0; c < c1; ++c) {
+    std::uint32_t ixx, iyy, ixy;  // unsigned: wrap-around is defined
+    hessian_from_taps([p, c, &o](int t) { return p[c + o[t]]; }, ixx, iyy, ixy);
+    out[c] = det_from(float(std::int32_t(ixx)) * scale, float(std::int32_t(iyy)) * scale,
+                      float(std::int32_t(ixy)) * scale);
+  }
+}
+
+}  // namespace
+
 // One layer's det over its valid region. Each tap of consecutive samples is contiguous in one
-// phase of the integral image: 32 vector loads per lane group, two groups per step.
+// phase of the integral image, so a row is 32 streams of loads.
 void SurfExtractor::compute_layer(Layer& layer) {
   const std::ptrdiff_t stride = ii_[0].stride;
   const float scale = 1.f / (255.f * float(layer.L) * float(layer.L));
   const std::int32_t* base = reinterpret_cast<const std::int32_t*>(ii_storage_.data());
-  const std::ptrdiff_t* off = layer.off;
-  for (int r = layer.r0; r < layer.r1; ++r) {
-    const std::int32_t* row = base + std::ptrdiff_t(r) * layer.yres * stride;
-    float* out = layer.det.data() + std::ptrdiff_t(r) * layer.cols;
-    int c = layer.c0;
-#if CV_SIMD
-    constexpr int kLanes = cv::v_int32::nlanes;
-    const cv::v_float32 vscale = cv::vx_setall_f32(scale), vw = cv::vx_setall_f32(kDxyWeight2);
-    auto det_vec = [&](const cv::v_int32& ixx, const cv::v_int32& iyy, const cv::v_int32& ixy) {
-      const cv::v_float32 fxx = cv::v_cvt_f32(ixx) * vscale, fyy = cv::v_cvt_f32(iyy) * vscale;
-      const cv::v_float32 fxy = cv::v_cvt_f32(ixy) * vscale;
-      const cv::v_float32 a = fxx * fyy, b = fxy * fxy;
-      return a - vw * b;
-    };
-    for (; c + 2 * kLanes <= layer.c1; c += 2 * kLanes) {
-      const std::int32_t* p = row + c;
-      cv::v_int32 xx0, yy0, xy0, xx1, yy1, xy1;
-      hessian_from_taps([p, off](int t) { return cv::vx_load(p + off[t]); }, xx0, yy0, xy0);
-      hessian_from_taps([p, off](int t) { return cv::vx_load(p + off[t] + kLanes); }, xx1, yy1, xy1);
-      cv::v_store(out + c, det_vec(xx0, yy0, xy0));
-      cv::v_store(out + c + kLanes, det_vec(xx1, yy1, xy1));
-    }
-    for (; c + kLanes <= layer.c1; c += kLanes) {
-      const std::int32_t* p = row + c;
-      cv::v_int32 xx, yy, xy;
-      hessian_from_taps([p, off](int t) { return cv::vx_load(p + off[t]); }, xx, yy, xy);
-      cv::v_store(out + c, det_vec(xx, yy, xy));
-    }
-#endif
-    for (; c < layer.c1; ++c) {
-      const std::int32_t* p = row + c;
-      std::uint32_t ixx, iyy, ixy;  // unsigned: wrap-around is defined
-      hessian_from_taps([p, off](int t) { return std::uint32_t(p[off[t]]); }, ixx, iyy, ixy);
-      out[c] = det_from(float(std::int32_t(ixx)) * scale, float(std::int32_t(iyy)) * scale, float(std::int32_t(ixy)) * scale);
-    }
-  }
+  for (int r = layer.r0; r < layer.r1; ++r)
+    hessian_row(base + std::ptrdiff_t(r) * layer.yres * stride, layer.off, layer.c0, layer.c1, scale,
+                layer.det.data() + std::ptrdiff_t(r) * layer.cols);
 }
 
-// 3x3x3 maxima of the octave's layer k (0 < k < scales - 1), offered to the grid.
+namespace {
+
+// The exact test of a sample that is >= its 26 neighbours: it must beat the neighbours before it in
+// (layer, row, column) order and equal-or-beat those after. r[3 a + d] is row i + d - 1 of layer
+// k + a - 1, contiguous over the octave's columns.
+inline bool exact_maximum(const float* const* r, int j, float v) {
+  for (int d = 0; d < 3; ++d)
+    for (int dj = -1; dj <= 1; ++dj) {
+      if (!(v > r[d][j + dj])) return false;       // the layer below
+      if (!(v >= r[6 + d][j + dj])) return false;  // the layer above
+    }
+  const float* up = r[3];
+  const float* mid = r[4];
+  const float* down = r[5];
+  return v > up[j - 1] && v > up[j] && v > up[j + 1] && v > mid[j - 1] && v >= mid[j + 1] && v >= down[j - 1] &&
+         v >= down[j] && v >= down[j + 1];
+}
+
+}  // namespace
+
+// 3x3x3 maxima of the octave's layer k (0 < k < scales - 1), offered to the grid. The rows of the
+// three layers at the octave's sampling are contiguous (a layer shared with a finer octave is
+// decimated into nms_rows_, three rows per layer, reused as i advances).
 void SurfExtractor::find_maxima(const Octave& oct, int k) {
-  const Layer& lo = layers_[std::size_t(oct.layer[k - 1])];
-  const Layer& mid = layers_[std::size_t(oct.layer[k])];
   const Layer& hi = layers_[std::size_t(oct.layer[k + 1])];
-  // Every neighbour must be inside the largest filter's computed region, and x, y outside the border.
-  const int ys = oct.ys[k + 1], xs = oct.xs[k + 1];
-  int i0 = ceil_div(hi.r0, ys) + 1, i1 = (hi.r1 - 1) / ys - 1;  // inclusive
-  int j0 = ceil_div(hi.c0, xs) + 1, j1 = (hi.c1 - 1) / xs - 1;
-  const int b = cfg_.border, S = oct.step;
-  i0 = std::max(i0, ceil_div(b, S));
-  j0 = std::max(j0, ceil_div(b, S));
-  if (height_ - 1 - b < 0 || width_ - 1 - b < 0) return;
-  i1 = std::min(i1, (height_ - 1 - b) / S);
-  j1 = std::min(j1, (width_ - 1 - b) / S);
   if (hi.r1 <= hi.r0 || hi.c1 <= hi.c0) return;
+  // Every neighbour must be inside the largest filter's computed region, and x, y outside the border.
+  const int b = cfg_.border, S = oct.step;
+  if (height_ - 1 - b < 0 || width_ - 1 - b < 0) return;
+  const int ysh = oct.ys[k + 1], xsh = oct.xs[k + 1];
+  const int i0 = std::max(ceil_div(hi.r0, ysh) + 1, ceil_div(b, S));
+  const int i1 = std::min((hi.r1 - 1) / ysh - 1, (height_ - 1 - b) / S);  // inclusive
+  const int j0 = std::max(ceil_div(hi.c0, xsh) + 1, ceil_div(b, S));
+  const int j1 = std::min((hi.c1 - 1) / xsh - 1, (width_ - 1 - b) / S);
+  if (i1 < i0 || j1 < j0) return;
+
+  const std::size_t row_len = nms_row_len_;
+  int cached[3][3];  // octave row held by each scratch slot, per layer
+  for (auto& c : cached) c[0] = c[1] = c[2] = -1;
+  auto row = [&](int a, int i) -> const float* {  // row i of layer k + a - 1 at the octave's sampling
+    const int kk = k + a - 1;
+    const Layer& layer = layers_[std::size_t(oct.layer[kk])];
+    const float* src = layer.det.data() + std::ptrdiff_t(i) * oct.ys[kk] * layer.cols;
+    const int xs = oct.xs[kk];
+    if (xs == 1) return src;
+    float* dst = nms_rows_.data() + (std::size_t(a) * 3 + std::size_t(i % 3)) * row_len;
+    if (cached[a][i % 3] != i) {
+      for (int j = 0; j < oct.cols; ++j) dst[j] = src[std::ptrdiff_t(j) * xs];
+      cached[a][i % 3] = i;
+    }
+    return dst;
+  };
 
   const float floor_v = cfg_.min_response;
-  const std::ptrdiff_t mrow = std::ptrdiff_t(oct.ys[k]) * mid.cols, mcol = oct.xs[k];
-  const std::ptrdiff_t lrow = std::ptrdiff_t(oct.ys[k - 1]) * lo.cols, lcol = oct.xs[k - 1];
-  const std::ptrdiff_t hrow = std::ptrdiff_t(oct.ys[k + 1]) * hi.cols, hcol = oct.xs[k + 1];
   for (int i = i0; i <= i1; ++i) {
-    const float* m = mid.det.data() + i * mrow;
-    const float* l = lo.det.data() + i * lrow;
-    const float* h = hi.det.data() + i * hrow;
+    const float* r[9];
+    for (int a = 0; a < 3; ++a)
+      for (int d = 0; d < 3; ++d) r[3 * a + d] = row(a, i + d - 1);
     int j = j0;
 #if CV_SIMD
-    // Lanes that beat their 8 neighbours in the layer (and the floor) go on to the scalar test.
-    if (mcol == 1) {
-      constexpr int kLanes = cv::v_float32::nlanes;
-      const cv::v_float32 vfloor = cv::vx_setall_f32(floor_v);
-      for (; j + kLanes - 1 <= j1; j += kLanes) {
-        const float* c = m + j;
-        const cv::v_float32 v = cv::vx_load(c);
-        cv::v_float32 ok = v > vfloor;
-        ok &= (v > cv::vx_load(c - mrow - 1)) & (v > cv::vx_load(c - mrow)) & (v > cv::vx_load(c - mrow + 1));
-        ok &= (v > cv::vx_load(c - 1)) & (v >= cv::vx_load(c + 1));
-        ok &= (v >= cv::vx_load(c + mrow - 1)) & (v >= cv::vx_load(c + mrow)) & (v >= cv::vx_load(c + mrow + 1));
-        int mask = cv::v_signmask(ok);
-        while (mask != 0) {
-          const int lane = __builtin_ctz(unsigned(mask));
-          mask &= mask - 1;
-          const int jj = j + lane;
-          const float vv = m[jj];
-          bool keep = true;
-          for (int di = -1; di <= 1 && keep; ++di)
-            for (int dj = -1; dj <= 1 && keep; ++dj) {
-              keep = vv > l[di * lrow + (jj + dj) * lcol];
-              keep = keep && vv >= h[di * hrow + (jj + dj) * hcol];
-            }
-          if (keep) offer(oct, k, i, jj, vv);
-        }
+    // Lanes >= the max of their 3x3x3 block (and above the floor) go on to the exact test.
+    constexpr int kLanes = cv::v_float32::nlanes;
+    const cv::v_float32 vfloor = cv::vx_setall_f32(floor_v);
+    for (; j + kLanes - 1 <= j1; j += kLanes) {
+      const cv::v_float32 v = cv::vx_load(r[4] + j);
+      cv::v_float32 m[9];
+      for (int n = 0; n < 9; ++n)
+        m[n] = cv::v_max(cv::v_max(cv::vx_load(r[n] + j - 1), cv::vx_load(r[n] + j)), cv::vx_load(r[n] + j + 1));
+      const cv::v_float32 mx = cv::v_max(cv::v_max(cv::v_max(m[0], m[1]), cv::v_max(m[2], m[3])),
+                                         cv::v_max(cv::v_max(m[4], m[5]), cv::v_max(cv::v_max(m[6], m[7]), m[8])));
+      int mask = cv::v_signmask((v >= mx) & (v > vfloor));
+      while (mask != 0) {
+        const int jj = j + __builtin_ctz(unsigned(mask));
+        mask &= mask - 1;
+        const float vv = r[4][jj];
+        if (exact_maximum(r, jj, vv)) offer(oct, k, i, jj, vv);
       }
     }
 #endif
     for (; j <= j1; ++j) {
-      const float* c = m + j * mcol;
-      const float v = *c;
-      if (!(v > floor_v)) continue;
-      if (!(v > c[-mrow - mcol] && v > c[-mrow] && v > c[-mrow + mcol] && v > c[-mcol] && v >= c[mcol] &&
-            v >= c[mrow - mcol] && v >= c[mrow] && v >= c[mrow + mcol]))
-        continue;
-      bool keep = true;
-      for (int di = -1; di <= 1 && keep; ++di)
-        for (int dj = -1; dj <= 1 && keep; ++dj) {
-          keep = v > l[di * lrow + (j + dj) * lcol];
-          keep = keep && v >= h[di * hrow + (j + dj) * hcol];
-        }
-      if (keep) offer(oct, k, i, j, v);
+      const float v = r[4][j];
+      if (v > floor_v && exact_maximum(r, j, v)) offer(oct, k, i, j, v);
     }
   }
 }
@@ -417,46 +423,75 @@ void SurfExtractor::describe_one(const SurfKeypoint& kp, SurfDescriptor& out) co
     row_off[n] = std::ptrdiff_t(y) * ii_[0].stride;
   }
   const std::uint32_t* ii = ii_storage_.data();
-  std::uint32_t A[22][22];
+  // The 22 x 22 lattice, as int32 (differences wrap like the uint32 sums); columns padded to 24.
+  alignas(16) std::int32_t A[22][24];
+  for (int m = 0; m < 22; ++m) {
+    for (int n = 0; n < 22; ++n) A[m][n] = std::int32_t(ii[row_off[m] + col_off[n]]);
+    A[m][22] = A[m][23] = 0;
+  }
+  // Haar responses of the 20 x 20 samples, each row weighted by the Gaussian and summed into the
+  // columns of its band of 5 rows; then each band's 4 subregions sum 5 columns.
+  //   dx(j, k) = V(k + 2) - 2 V(k + 1) + V(k),  V(n) = A(j + 2, n) - A(j, n)
+  //   dy(j, k) = Hs(j + 2, k) - 2 Hs(j + 1, k) + Hs(j, k),  Hs(m, k) = A(m, k + 2) - A(m, k)
+  alignas(16) std::int32_t Hs[22][20];
+  alignas(16) std::int32_t V[24];
+  alignas(16) float band[4][20];  // sum over the band's rows of w_j g_k dx, dy, |dx|, |dy|
+  float sum[64];
+#if CV_SIMD128
+  using cv::v_float32x4;
+  using cv::v_int32x4;
   for (int m = 0; m < 22; ++m)
-    for (int n = 0; n < 22; ++n) A[m][n] = ii[row_off[m] + col_off[n]];
-  // Horizontal spans of every lattice row: Hs[m][k] = A[m][k + 2] - A[m][k].
-  std::int32_t Hs[22][20];
-  for (int m = 0; m < 22; ++m)
-    for (int k = 0; k < 20; ++k) Hs[m][k] = std::int32_t(A[m][k + 2] - A[m][k]);
-
-  float sum[64] = {};
+    for (int k = 0; k < 20; k += 4)
+      cv::v_store_aligned(Hs[m] + k, cv::v_load(A[m] + k + 2) - cv::v_load_aligned(A[m] + k));
   for (int j = 0; j < 20; ++j) {
-    std::int32_t V[22];  // vertical spans of sample row j: A[j + 2][n] - A[j][n]
-    for (int n = 0; n < 22; ++n) V[n] = std::int32_t(A[j + 2][n] - A[j][n]);
-    float fdx[20], fdy[20];
-    for (int k = 0; k < 20; ++k) {
-      const std::int32_t dx = V[k + 2] - 2 * V[k + 1] + V[k];
-      const std::int32_t dy = Hs[j + 2][k] - 2 * Hs[j + 1][k] + Hs[j][k];
-      fdx[k] = float(dx) * gauss_[k];
-      fdy[k] = float(dy) * gauss_[k];
-    }
-    const float wj = gauss_[j];
-    float* s = sum + 16 * (j / 5);
-    for (int q = 0; q < 4; ++q) {
-      float sx = 0, sy = 0, ax = 0, ay = 0;
-      for (int k = 5 * q; k < 5 * q + 5; ++k) {
-        sx += fdx[k];
-        sy += fdy[k];
-        ax += std::fabs(fdx[k]);
-        ay += std::fabs(fdy[k]);
+    for (int n = 0; n < 24; n += 4) cv::v_store_aligned(V + n, cv::v_load_aligned(A[j + 2] + n) - cv::v_load_aligned(A[j] + n));
+    const v_float32x4 wj = cv::v_setall_f32(gauss_[j]);
+    for (int k = 0; k < 20; k += 4) {
+      const v_int32x4 v1 = cv::v_load(V + k + 1);
+      const v_int32x4 dx = cv::v_load(V + k + 2) - (v1 + v1) + cv::v_load_aligned(V + k);
+      const v_int32x4 h1 = cv::v_load_aligned(Hs[j + 1] + k);
+      const v_int32x4 dy = cv::v_load_aligned(Hs[j + 2] + k) - (h1 + h1) + cv::v_load_aligned(Hs[j] + k);
+      const v_float32x4 g = cv::v_load(gauss_ + k) * wj;
+      const v_float32x4 fx = cv::v_cvt_f32(dx) * g, fy = cv::v_cvt_f32(dy) * g;
+      if (j % 5 == 0) {
+        cv::v_store_aligned(band[0] + k, fx);
+        cv::v_store_aligned(band[1] + k, fy);
+        cv::v_store_aligned(band[2] + k, cv::v_abs(fx));
+        cv::v_store_aligned(band[3] + k, cv::v_abs(fy));
+      } else {
+        cv::v_store_aligned(band[0] + k, cv::v_load_aligned(band[0] + k) + fx);
+        cv::v_store_aligned(band[1] + k, cv::v_load_aligned(band[1] + k) + fy);
+        cv::v_store_aligned(band[2] + k, cv::v_load_aligned(band[2] + k) + cv::v_abs(fx));
+        cv::v_store_aligned(band[3] + k, cv::v_load_aligned(band[3] + k) + cv::v_abs(fy));
       }
-      s[4 * q + 0] += wj * sx;
-      s[4 * q + 1] += wj * sy;
-      s[4 * q + 2] += wj * ax;
-      s[4 * q + 3] += wj * ay;
+    }
+#else
+  for (int m = 0; m < 22; ++m)
+    for (int k = 0; k < 20; ++k) Hs[m][k] = std::int32_t(std::uint32_t(A[m][k + 2]) - std::uint32_t(A[m][k]));
+  for (int j = 0; j < 20; ++j) {
+    for (int n = 0; n < 24; ++n) V[n] = std::int32_t(std::uint32_t(A[j + 2][n]) - std::uint32_t(A[j][n]));
+    for (int k = 0; k < 20; ++k) {
+      const std::int32_t dx = V[k + 2] - (V[k + 1] + V[k + 1]) + V[k];
+      const std::int32_t dy = Hs[j + 2][k] - (Hs[j + 1][k] + Hs[j + 1][k]) + Hs[j][k];
+      const float g = gauss_[k] * gauss_[j];
+      const float fx = float(dx) * g, fy = float(dy) * g;
+      const float add[4] = {fx, fy, std::fabs(fx), std::fabs(fy)};
+      for (int c = 0; c < 4; ++c) band[c][k] = j % 5 == 0 ? add[c] : band[c][k] + add[c];
+    }
+#endif
+    if (j % 5 == 4) {
+      float* s = sum + 16 * (j / 5);
+      for (int q = 0; q < 4; ++q)
+        for (int c = 0; c < 4; ++c) {
+          const float* b = band[c] + 5 * q;
+          s[4 * q + c] = (b[0] + b[1]) + (b[2] + b[3]) + b[4];
+        }
     }
   }
   double norm2 = 0;
   for (float v : sum) norm2 += double(v) * double(v);
   const double inv = norm2 > 0 ? 127.0 / std::sqrt(norm2) : 0.0;
-  for (int i = 0; i < 64; ++i)
-    out.v[std::size_t(i)] = std::int8_t(std::clamp(std::lrint(double(sum[i]) * inv), -127L, 127L));  // |v| <= 127
+  for (int i = 0; i < 64; ++i) out.v[std::size_t(i)] = std::int8_t(cvRound(double(sum[i]) * inv));  // |v| <= 127
 }
 
 bool SurfExtractor::describe(const SurfKeypoint* kps, int n, SurfDescriptor* desc) const {
@@ -496,6 +531,7 @@ std::size_t SurfExtractor::buffer_bytes(int width, int height, const SurfConfig&
       bytes += std::size_t((height - 1) / yres + 1) * std::size_t((width - 1) / P + 1) * sizeof(float);
     }
   bytes += std::size_t(cfg.octaves * cfg.scales) * sizeof(Layer) + std::size_t(cfg.octaves) * sizeof(Octave);
+  bytes += 9 * std::size_t((width - 1) / P + 1) * sizeof(float);  // nms_rows_
   const std::size_t cells = std::size_t(cfg.grid_cols) * std::size_t(cfg.grid_rows);
   bytes += cells * sizeof(int) + cells * std::size_t(cfg.per_cell) * sizeof(Candidate) + cells * sizeof(Candidate);
   return bytes;

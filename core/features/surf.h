@@ -126,6 +126,8 @@ class SurfExtractor {
   std::ptrdiff_t phase_offset_ = 0;  // elements from phase 0 to phase 1
   std::vector<Layer> layers_;
   std::vector<Octave> octaves_;
+  std::vector<float> nms_rows_;         // 3 layers x 3 rows of a decimated octave, for find_maxima
+  std::size_t nms_row_len_ = 0;
   std::vector<int> cell_count_;         // grid_cols * grid_rows
   std::vector<Candidate> cell_best_;    // per_cell slots per cell, strongest first
   std::vector<Candidate> rank_scratch_;  // one rank of every cell
