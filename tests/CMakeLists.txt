@@ -71,6 +71,10 @@ target_include_directories(test_can PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 dub4_test(test_node_matcher localise/test_node_matcher.cpp)
 target_link_libraries(test_node_matcher PRIVATE dub4_core)
 target_include_directories(test_node_matcher PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
+# The point cues on a few rendered frames (its own binary: alloc_counter.h replaces malloc).
+dub4_test(test_point_cues localise/test_point_cues.cpp)
+target_link_libraries(test_point_cues PRIVATE dub4_host dub4_sim dub4_core)
+target_include_directories(test_point_cues PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
 dub4_test(test_eval_report eval/test_eval_report.cpp eval/test_report_json.cpp eval/test_report_html.cpp
           eval/test_report_chromium.cpp)
