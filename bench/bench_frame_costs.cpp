@@ -1,7 +1,9 @@
 // The virtual clock's cost model (firmware/runtime/frame_clock.h), measured: a log is localised through
 // the pod's pipeline against an exported map, and on the side every frame's VO and every attempt the
-// localiser ran are timed again, alone, on this core. Prints the per-frame VO time, the attempt times,
-// a least-squares fit attempt_us = a + b * n_live + c * n_landmarks, and how the model compares.
+// localiser ran are timed again, alone, on this core. Prints the per-frame VO time, the point cues'
+// extraction time (the cues other than VO's BRIEF-gray), the attempt times, least-squares fits
+// attempt_us = a + b * n_live + c * n_landmarks and cues_us = a + b * cue_features, and how the model
+// compares.
 //   bench_frame_costs MAP.dub4map LOG [max_frames]
 #include <algorithm>
 #include <chrono>
@@ -54,6 +56,11 @@ int main(int argc, char** argv) {
   }
   pipe.seed(po.start_node, Eigen::Isometry3d::Identity());
   VisualOdometry vo(c, pc.vo);
+  PointCues cues(c, pc.cues, src.channels());
+  int extra_cues = 0;
+  for (int t = 1; t < kPointCueCount; ++t) extra_cues += cues.active(FeatureType(t)) ? 1 : 0;
+  std::vector<double> cue_us, cue_model;
+  std::vector<Eigen::Vector2d> cue_rows;  // 1, cue features
   NodeMatcher matcher(left_camera(c), c.width, c.height, pc.localiser.max_live, pc.localiser.max_landmarks);
   const runtime::FrameClock clock = runtime::FrameClock::virtual_clock(po.rate_hz > 0 ? po.rate_hz : 16, po.publish_margin_ms);
   const int ch = src.channels();
@@ -72,6 +79,15 @@ int main(int argc, char** argv) {
     const VoResult v = vo.process(as_const(lv), as_const(rv), std::uint64_t(i));
     vo_us.push_back(us_since(t0));
     vo_features.push_back(v.features);
+    t0 = Clock::now();
+    cues.extract(as_const(lv), as_const(rv), vo.last_frame());
+    cue_us.push_back(us_since(t0));
+    const int cue_features = cues.view().count - cues.count(FeatureType::BriefGray);
+    cue_rows.push_back(Eigen::Vector2d(1, cue_features));
+    {
+      const runtime::CostModel& m = clock.model();
+      cue_model.push_back(m.cue_us * extra_cues + m.cue_per_feature_us * cue_features);
+    }
     const pipeline::FrameOutput& fo = pipe.process(as_const(lv), as_const(rv), std::uint64_t(i), clock, Clock::now());
     const Localiser& loc = pipe.localiser();
     for (int k = 0; k < fo.loc.rounds.jobs_run; ++k) {
@@ -101,6 +117,17 @@ int main(int argc, char** argv) {
   std::printf("frames %d, attempts timed %zu\n", n, att_us.size());
   std::printf("VO per frame: median %.0f us, p90 %.0f us, p99 %.0f us (model %.0f us)\n", pct(vo_us, 0.5), pct(vo_us, 0.9),
               pct(vo_us, 0.99), m.vo_us);
+  Eigen::MatrixXd C(cue_rows.size(), 2);
+  Eigen::VectorXd cb(cue_rows.size());
+  for (std::size_t k = 0; k < cue_rows.size(); ++k) {
+    C.row(Eigen::Index(k)) = cue_rows[k].transpose();
+    cb(Eigen::Index(k)) = cue_us[k];
+  }
+  const Eigen::Vector2d cfit = cue_rows.size() >= 2 ? Eigen::Vector2d(C.colPivHouseholderQr().solve(cb)) : Eigen::Vector2d::Zero();
+  std::printf("point cues (%d besides brief-gray) per frame: median %.0f us, p90 %.0f us, p99 %.0f us; model median %.0f us\n",
+              extra_cues, pct(cue_us, 0.5), pct(cue_us, 0.9), pct(cue_us, 0.99), pct(cue_model, 0.5));
+  std::printf("least squares: cues_us = %.1f + %.3f * cue_features (model: %.1f + %.3f)\n", cfit(0), cfit(1),
+              m.cue_us * extra_cues, m.cue_per_feature_us);
   std::printf("attempt: median %.0f us, p90 %.0f us, p99 %.0f us; model: median %.0f us, p90 %.0f us\n", pct(att_us, 0.5),
               pct(att_us, 0.9), pct(att_us, 0.99), pct(att_model, 0.5), pct(att_model, 0.9));
   std::printf("least squares: attempt_us = %.1f + %.3f * n_live + %.3f * n_landmarks\n", fit(0), fit(1), fit(2));

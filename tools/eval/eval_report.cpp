@@ -111,6 +111,10 @@ std::string traverse_json(const TraverseResult& t, bool include_timing) {
     for (std::size_t c = 0; c < t.cues.size() && c < t.mean_inliers_by_cue.size(); ++c) bw.num(t.cues[c].c_str(), t.mean_inliers_by_cue[c]);
     w.raw("cues", string_array(t.cues));
     w.raw("mean_inliers_by_cue", by + "}");
+    std::string f = "{";
+    ObjectWriter fw(f);
+    for (const auto& [why, n] : t.failures) fw.integer(why.c_str(), n);
+    w.raw("failures", f + "}");
   }
   if (include_timing) {
     w.num("latency_ms_median", t.latency_ms_median);

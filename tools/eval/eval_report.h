@@ -3,6 +3,7 @@
 // data: the evaluation fills it, report_html() and report_json() only present it.
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace dub4::eval {
@@ -36,6 +37,9 @@ struct TraverseResult {
   // of inliers it gave the joint solve per localised frame.
   std::vector<std::string> cues;
   std::vector<double> mean_inliers_by_cue;
+  // Frames that attempted the map and did not localise, by why the best-ranked attempt failed
+  // ("too few associations", "ransac failed", ...): what to look at when a traverse fails.
+  std::vector<std::pair<std::string, int>> failures;
 };
 
 // P(x > X) for X in metres, from a traverse's open-loop stretches.

@@ -144,6 +144,8 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   AccuracyScorer scorer(reference);
   OpenLoopStretches open_loop;
   long long inliers_by_cue[kPointCueCount] = {};  // summed over the localised frames
+  constexpr int kMatchStatusCount = int(MatchStatus::TooFewInliers) + 1;
+  int failures[kMatchStatusCount] = {};
   std::vector<double> latency;
   int handed_over = 0;
   for (int i = 0; i < src.frame_count(); ++i) {
@@ -171,6 +173,8 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     res.localised_frames += out.localised;
     if (out.localised)
       for (int t = 0; t < kPointCueCount; ++t) inliers_by_cue[t] += out.inliers_by_type[t];
+    else if (out.attempts - out.unavailable > 0)
+      ++failures[std::min(int(out.best_failure), kMatchStatusCount - 1)];
     res.attempts += out.attempts;
     res.deadline_frames += fo.loc.rounds.deadline_missed();
     res.x.push_back(gt.translation().x());
@@ -180,6 +184,8 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   }
   open_loop.finish();
   res.frames = src.frame_count();
+  for (int s = 0; s < kMatchStatusCount; ++s)
+    if (failures[s]) res.failures.emplace_back(match_status_name(MatchStatus(s)), failures[s]);
   for (int t = 0; t < kPointCueCount; ++t)
     if (pipe.cues().active(FeatureType(t))) {
       res.cues.push_back(feature_type_name(FeatureType(t)));
