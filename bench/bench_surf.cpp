@@ -406,6 +406,14 @@ int main(int argc, char** argv) {
     return r.value();
   };
   std::printf("Graffiti %dx%d; overlap error < 40 %%, regions normalised to radius 30, one-to-one\n", g1.width, g1.height);
+  {  // The protocol on itself: the same keypoints under the identity must all correspond.
+    const std::vector<Circle> own = surf_circles(g1, top);
+    const Homography I{{1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    const Repeatability r = repeatability(own, own, I, g1.width, g1.height, g1.width, g1.height);
+    std::printf("self-check: graf1's keypoints against themselves, identity: repeatability %.3f (%d of %d)\n", r.value(),
+                r.correspondences, std::min(r.n1, r.n2));
+    if (r.value() != 1.0) return 1;
+  }
   const double ours_top = report("ours, best 1000 by det", surf_circles(g1, top), surf_circles(g3, top));
   const double ours_spread = report("ours, 1000 over the 8x6 grid", surf_circles(g1, spread), surf_circles(g3, spread));
 #ifdef DUB4_BENCH_SURF_SIFT

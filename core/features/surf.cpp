@@ -198,6 +198,8 @@ SurfExtractor::SurfExtractor(int width, int height, const SurfConfig& cfg) : cfg
 
   nms_row_len_ = std::size_t((width - 1) / P + 1);  // octave 0's columns, the most of any octave
   nms_rows_.assign(9 * nms_row_len_, 0.f);
+  nms_mask_.assign(nms_row_len_, 0);
+  describe_order_.assign(std::size_t(cfg.max_keypoints), 0);
   const int cells = cfg.grid_cols * cfg.grid_rows;
   cell_count_.assign(std::size_t(cells), 0);
   cell_best_.resize(std::size_t(cells) * std::size_t(cfg.per_cell));
@@ -261,6 +263,32 @@ inline bool exact_maximum(const float* const* r, int j, float v) {
          v >= down[j] && v >= down[j + 1];
 }
 
+// mask[j] = 1 where row r[4]'s sample j is above the floor and >= the max of its 3x3x3 block (the
+// exact test follows), for j in [j0, j1]. Plain code the compiler vectorises, with an AVX2 clone as
+// in hessian_row (comparisons and maxima are exact, so every clone gives the same mask).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(DUB4_SURF_NO_AVX2_CLONE)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void candidate_row(const float* const* r, int j0, int j1, float floor_v, std::uint8_t* __restrict mask) {
+  const float* __restrict a0 = r[0];
+  const float* __restrict a1 = r[1];
+  const float* __restrict a2 = r[2];
+  const float* __restrict b0 = r[3];
+  const float* __restrict b1 = r[4];
+  const float* __restrict b2 = r[5];
+  const float* __restrict c0 = r[6];
+  const float* __restrict c1 = r[7];
+  const float* __restrict c2 = r[8];
+  auto mx = [](float x, float y) { return x > y ? x : y; };
+  auto max3 = [&mx](const float* __restrict q, int j) { return mx(mx(q[j - 1], q[j]), q[j + 1]); };
+  for (int j = j0; j <= j1; ++j) {
+    const float m = mx(mx(mx(max3(a0, j), max3(a1, j)), mx(max3(a2, j), max3(b0, j))),
+                       mx(mx(max3(b1, j), max3(b2, j)), mx(mx(max3(c0, j), max3(c1, j)), max3(c2, j))));
+    const float v = b1[j];
+    mask[j] = std::uint8_t((v >= m) & (v > floor_v));
+  }
+}
+
 }  // namespace
 
 // 3x3x3 maxima of the octave's layer k (0 < k < scales - 1), offered to the grid. The rows of the
@@ -301,30 +329,20 @@ void SurfExtractor::find_maxima(const Octave& oct, int k) {
     const float* r[9];
     for (int a = 0; a < 3; ++a)
       for (int d = 0; d < 3; ++d) r[3 * a + d] = row(a, i + d - 1);
-    int j = j0;
-#if CV_SIMD
-    // Lanes >= the max of their 3x3x3 block (and above the floor) go on to the exact test.
-    constexpr int kLanes = cv::v_float32::nlanes;
-    const cv::v_float32 vfloor = cv::vx_setall_f32(floor_v);
-    for (; j + kLanes - 1 <= j1; j += kLanes) {
-      const cv::v_float32 v = cv::vx_load(r[4] + j);
-      cv::v_float32 m[9];
-      for (int n = 0; n < 9; ++n)
-        m[n] = cv::v_max(cv::v_max(cv::vx_load(r[n] + j - 1), cv::vx_load(r[n] + j)), cv::vx_load(r[n] + j + 1));
-      const cv::v_float32 mx = cv::v_max(cv::v_max(cv::v_max(m[0], m[1]), cv::v_max(m[2], m[3])),
-                                         cv::v_max(cv::v_max(m[4], m[5]), cv::v_max(cv::v_max(m[6], m[7]), m[8])));
-      int mask = cv::v_signmask((v >= mx) & (v > vfloor));
-      while (mask != 0) {
-        const int jj = j + __builtin_ctz(unsigned(mask));
-        mask &= mask - 1;
-        const float vv = r[4][jj];
-        if (exact_maximum(r, jj, vv)) offer(oct, k, i, jj, vv);
+    std::uint8_t* mask = nms_mask_.data();
+    candidate_row(r, j0, j1, floor_v, mask);
+    for (int j = j0; j <= j1; ++j) {
+      if (j + 8 <= j1 + 1) {  // candidates are rare: skip 8 empty samples per load
+        std::uint64_t word;
+        std::memcpy(&word, mask + j, 8);
+        if (word == 0) {
+          j += 7;
+          continue;
+        }
       }
-    }
-#endif
-    for (; j <= j1; ++j) {
+      if (mask[j] == 0) continue;
       const float v = r[4][j];
-      if (v > floor_v && exact_maximum(r, j, v)) offer(oct, k, i, j, v);
+      if (exact_maximum(r, j, v)) offer(oct, k, i, j, v);
     }
   }
 }
@@ -513,7 +531,11 @@ int SurfExtractor::extract(ConstImageU8 img, SurfKeypoint* kps, SurfDescriptor* 
   for (const Octave& oct : octaves_)
     for (int k = 1; k + 1 < cfg_.scales; ++k) find_maxima(oct, k);
   const int n = select(kps, std::min(capacity, cfg_.max_keypoints));
-  for (int i = 0; i < n; ++i) describe_one(kps[i], desc[i]);
+  // Described top to bottom, so that neighbouring windows share integral-image rows in the cache.
+  int* order = describe_order_.data();
+  for (int i = 0; i < n; ++i) order[i] = i;
+  std::sort(order, order + n, [kps](int a, int b) { return kps[a].y != kps[b].y ? kps[a].y < kps[b].y : a < b; });
+  for (int i = 0; i < n; ++i) describe_one(kps[order[i]], desc[order[i]]);
   return n;
 }
 
@@ -531,7 +553,8 @@ std::size_t SurfExtractor::buffer_bytes(int width, int height, const SurfConfig&
       bytes += std::size_t((height - 1) / yres + 1) * std::size_t((width - 1) / P + 1) * sizeof(float);
     }
   bytes += std::size_t(cfg.octaves * cfg.scales) * sizeof(Layer) + std::size_t(cfg.octaves) * sizeof(Octave);
-  bytes += 9 * std::size_t((width - 1) / P + 1) * sizeof(float);  // nms_rows_
+  bytes += 9 * std::size_t((width - 1) / P + 1) * sizeof(float) + std::size_t((width - 1) / P + 1);  // nms_rows_, nms_mask_
+  bytes += std::size_t(cfg.max_keypoints) * sizeof(int);  // describe_order_
   const std::size_t cells = std::size_t(cfg.grid_cols) * std::size_t(cfg.grid_rows);
   bytes += cells * sizeof(int) + cells * std::size_t(cfg.per_cell) * sizeof(Candidate) + cells * sizeof(Candidate);
   return bytes;

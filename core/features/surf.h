@@ -13,8 +13,10 @@
 // Keypoints are 3x3x3 maxima of det (ties: a sample must beat the neighbours before it in
 // (layer, row, column) order and equal-or-beat those after, so plateaus give one keypoint), refined
 // by a quadratic fit in x, y and scale (Brown and Lowe 2002) and rejected when the fitted peak lies
-// more than half a sample from the maximum in any of the three. Scale s = 1.2 L / 9 (the Gaussian
-// sigma the filter approximates), with L interpolated between the octave's filter sizes.
+// more than half a sample from the maximum in any of the three. Scale s = 1.2 L / 9 (Bay's sigma
+// for the 9x9 filter), with L interpolated between the octave's filter sizes. Note that det of these
+// box filters peaks on a Gaussian blob of sigma b at s = 0.72 - 0.78 b (continuous box sums: 0.78 at
+// b = 2.5, 0.68 for large b), so s is proportional to, not equal to, a blob's sigma.
 //
 // Thresholds that survive low contrast: det scales with the square of contrast, so a fixed
 // threshold tuned for daylight starves in fog, dusk or night. Instead the extractor keeps the
@@ -33,6 +35,13 @@
 // as round(127 v) (|v| <= 1, so nothing clips); surf_distance2 / 127^2 approximates the squared L2
 // distance of the unit vectors. Samples outside the image contribute zero. The descriptor is
 // invariant to brightness offset (Haar responses are differences) and gain (normalisation).
+//
+// Speed: the Hessian rows and the non-maximum test are plain loops the compiler vectorises (each of
+// the 32 integral-image taps is a contiguous stream, thanks to the column-split integral image); on
+// x86-64 GCC adds an AVX2 clone of both, chosen at load time. Integer sums are exact and the float
+// steps are the same IEEE operations in either clone (no FMA), so both give the same bits. The
+// descriptor and surf_distance2 use OpenCV's 128-bit universal intrinsics (SSE2 / NEON).
+// docs/BENCHMARKS.md "Issue #8 (issue 11): SURF-style blobs" has the figures.
 //
 // Fixed memory: the constructor allocates every buffer for its image size; extract() allocates
 // nothing and is deterministic (same image, same output, bit for bit). Not thread-safe: one
@@ -127,7 +136,9 @@ class SurfExtractor {
   std::vector<Layer> layers_;
   std::vector<Octave> octaves_;
   std::vector<float> nms_rows_;         // 3 layers x 3 rows of a decimated octave, for find_maxima
+  std::vector<std::uint8_t> nms_mask_;  // one row of find_maxima's candidates
   std::size_t nms_row_len_ = 0;
+  std::vector<int> describe_order_;     // max_keypoints
   std::vector<int> cell_count_;         // grid_cols * grid_rows
   std::vector<Candidate> cell_best_;    // per_cell slots per cell, strongest first
   std::vector<Candidate> rank_scratch_;  // one rank of every cell
