@@ -134,6 +134,11 @@ void PointCues::add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, C
 
 void PointCues::add_surf_gray(ConstImageU8 gl, ConstImageU8 gr) {
   if (on_[int(FeatureType::SurfGray)]) {
+    // VO's smoothed pair of this frame when it has one (its smoothing is BRIEF's, as here).
+    if (!vo_smooth_l_.empty() && !vo_smooth_r_.empty()) {
+      add_surf(FeatureType::SurfGray, gl, gr, vo_smooth_l_, vo_smooth_r_);
+      return;
+    }
     const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
     if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, blur_scratch_), blur(gr, sr, cfg_.blur, blur_scratch_);
     add_surf(FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
@@ -165,7 +170,9 @@ void PointCues::extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFram
     count_[0] = n;
   }
   ConstImageU8 gl = left, gr = right;
-  if (left.channels == 3 && !gray_l_.empty()) {
+  if (!vo.gray_left.empty() && vo.gray_left.width == w_ && vo.gray_right.width == w_) {  // VO's, this frame
+    gl = vo.gray_left, gr = vo.gray_right;
+  } else if (left.channels == 3 && !gray_l_.empty()) {
     const ImageU8 a = make_view(gray_l_.data(), w_, h_), b = make_view(gray_r_.data(), w_, h_);
     rgb_to_gray(left, a);
     rgb_to_gray(right, b);
@@ -173,6 +180,8 @@ void PointCues::extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFram
   } else if (left.channels != 1) {
     return;
   }
+  vo_smooth_l_ = vo.smooth_left;
+  vo_smooth_r_ = vo.smooth_right;
   // In cue order: brief-inv, surf-gray, surf-inv.
   const bool inv = (on_[int(FeatureType::BriefInvariant)] || on_[int(FeatureType::SurfInvariant)]) && left.channels == 3;
   if (!inv) {

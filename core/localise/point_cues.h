@@ -99,6 +99,7 @@ class PointCues {
   BoundedVector<LiveFeature> live_;
   BoundedVector<Eigen::Vector4f> landmark_;
   int count_[kFeatureTypeCount] = {};
+  ConstImageU8 vo_smooth_l_, vo_smooth_r_;  // VO's smoothed pair of the frame being extracted
 };
 
 // Calls emit(const MapLandmark&) for each feature a map node keeps (those with stereo depth), in

@@ -52,7 +52,19 @@ VisualOdometry::VisualOdometry(const StereoCalib& calib, const VoConfig& cfg)
 
 VoFrameView VisualOdometry::last_frame() const {
   const Frame& f = frames_[last_];
-  return {f.keypoints.size(), f.keypoints.data(), f.descriptors.data(), f.has_descriptor.data(), f.landmark.data()};
+  VoFrameView v;
+  v.count = f.keypoints.size();
+  v.keypoints = f.keypoints.data();
+  v.descriptors = f.descriptors.data();
+  v.has_descriptor = f.has_descriptor.data();
+  v.landmarks = f.landmark.data();
+  v.gray_left = last_gray_l_;
+  v.gray_right = last_gray_r_;
+  if (!last_gray_l_.empty()) {
+    v.smooth_left = make_view<const std::uint8_t>(f.smooth.data(), calib_.width, calib_.height);
+    if (cfg_.lk_alignment) v.smooth_right = make_view<const std::uint8_t>(smooth_right_.data(), calib_.width, calib_.height);
+  }
+  return v;
 }
 
 void VisualOdometry::reset() {
@@ -254,6 +266,8 @@ VoResult VisualOdometry::process(ConstImageU8 left, ConstImageU8 right, std::uin
     return res;
   }
   const ConstImageU8 gl = to_gray(left, gray_l_), gr = to_gray(right, gray_r_);
+  last_gray_l_ = gl;
+  last_gray_r_ = gr;
   Frame& live = frames_[live_];
   const Frame& prev = frames_[1 - live_];  // the keyframe
   last_ = live_;
