@@ -49,7 +49,7 @@ TapOffsets tap_offsets(int L) {
 }
 
 // Integer Dxx, Dyy, Dxy from the 32 tap values, ld(t) giving tap t (uint32 wrap-around cancels in
-// the differences). One expression for the scalar and the SIMD paths.
+// the differences). One expression for the row kernel and for the trace at a keypoint.
 template <typename T, typename Load>
 inline void hessian_from_taps(Load ld, T& dxx, T& dyy, T& dxy) {
   const T wxx = ld(3) - ld(2) - ld(1) + ld(0), mxx = ld(7) - ld(6) - ld(5) + ld(4);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -238,6 +239,14 @@ TEST(Surf, LowContrastStillYieldsKeypoints) {
   const Features ff = extract(surf, full), fl = extract(surf, low);
   ASSERT_GE(ff.kps.size(), 300u);
   EXPECT_GE(double(fl.kps.size()), 0.8 * double(ff.kps.size()));
+  // What a fixed threshold would do: one that keeps 300 keypoints at full contrast keeps almost none
+  // at low contrast (det scales with contrast squared).
+  std::vector<float> full_responses;
+  for (const SurfKeypoint& k : ff.kps) full_responses.push_back(k.response);
+  std::sort(full_responses.begin(), full_responses.end(), std::greater<float>());
+  const float fixed = full_responses[299];
+  const auto above = std::count_if(fl.kps.begin(), fl.kps.end(), [fixed](const SurfKeypoint& k) { return k.response >= fixed; });
+  EXPECT_LT(above, 30);
   // And mostly the same blobs.
   int same = 0;
   for (const SurfKeypoint& a : fl.kps)
