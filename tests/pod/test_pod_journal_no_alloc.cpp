@@ -79,6 +79,9 @@ pod::PodReport drive(const std::string& log, const std::string& journal) {
   o.mlock = false;
   o.virtual_clock = true;
   o.journal = journal;
+  // BRIEF on the grayscale image only: with it the pod cannot localise the night against the day map
+  // (with every cue it partly can), so each night drive records the whole stretch as a new experience.
+  for (int t = 1; t < kPointCueCount; ++t) o.pipeline.cues.enabled[t] = false;
   pod::PodRuntime pod;
   EXPECT_TRUE(pod.init(o).ok);
   return pod.run();
