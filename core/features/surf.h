@@ -20,20 +20,21 @@
 //
 // Thresholds that survive low contrast: det scales with the square of contrast, so a fixed
 // threshold tuned for daylight starves in fog, dusk or night. Instead the extractor keeps the
-// `max_keypoints` strongest maxima above a small absolute floor (`min_response`, far below any
-// daylight threshold; it only rejects numerically flat image), spread over a grid_cols x grid_rows
+// `max_keypoints` strongest maxima above a small absolute floor (`min_response` 1e-6 is 1/400 of
+// the usual SURF threshold 4e-4 in these units, so a blob at that threshold still passes at 1/20 of
+// its contrast; the floor only rejects flat image), spread over a grid_cols x grid_rows
 // grid: each cell keeps its per_cell strongest, and the output takes every cell's best, then every
 // cell's second best, and so on (the rule of core/features/grid_bucketing.h), the strongest first
-// within the last rank that fits. Scaling an image's contrast leaves the order of det unchanged,
-// so a low-contrast image yields the same number of keypoints, and mostly the same ones.
-// Strength order (total): raw det at the discrete maximum, then smaller y, x, scale.
+// within the last rank that fits. Scaling an image's contrast leaves the order of det unchanged (up
+// to 8-bit rounding), so a low-contrast image yields the same number of keypoints, mostly the same
+// ones. Strength order (total): raw det, then the discrete maximum's smaller y, x, filter size, octave.
 //
 // Descriptor: upright SURF-64. A 20 s window around the keypoint is sampled on a 20 x 20 grid of
 // spacing s' = max(1, round(s)) pixels; at each sample Haar wavelets of side 2 s' give dx, dy,
 // weighted by a Gaussian of sigma 3.3 samples centred on the keypoint; each of the 4 x 4 subregions
 // of 5 x 5 samples sums dx, dy, |dx|, |dy|. The 64 values are L2-normalised and quantised to int8
 // as round(127 v) (|v| <= 1, so nothing clips); surf_distance2 / 127^2 approximates the squared L2
-// distance of the unit vectors. Samples outside the image contribute zero. The descriptor is
+// distance of the unit vectors. Boxes are clipped to the image (outside contributes zero). It is
 // invariant to brightness offset (Haar responses are differences) and gain (normalisation).
 //
 // Speed: the Hessian rows and the non-maximum test are plain loops the compiler vectorises (each of
