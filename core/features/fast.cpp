@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 
 #include "core/features/keypoint_order.h"
@@ -138,10 +140,23 @@ class StrongestKeeper {
   bool heap_ = false;
 };
 
-void emit_lanes(unsigned bits, int x, int y, const std::uint8_t* mid, StrongestKeeper& keep) {
+// Where the corners of a score row go: to the keeper, or (counting pass of the adaptive detector)
+// into a histogram of their scores. Corners below `t` are skipped (the map may hold lower ones).
+struct CornerSink {
+  StrongestKeeper* keep = nullptr;
+  std::uint32_t* histogram = nullptr;
+  int t = 1;
+  void offer(int x, int y, std::uint8_t score) const {
+    if (score < t) return;
+    if (histogram) ++histogram[score];
+    else keep->offer(x, y, score);
+  }
+};
+
+void emit_lanes(unsigned bits, int x, int y, const std::uint8_t* mid, const CornerSink& sink) {
   while (bits != 0) {
     const int i = std::countr_zero(bits);
-    keep.offer(x + i, y, mid[x + i]);
+    sink.offer(x + i, y, mid[x + i]);
     bits &= bits - 1;
   }
 }
@@ -154,7 +169,7 @@ bool is_local_max(const std::uint8_t* a, const std::uint8_t* m, const std::uint8
 
 // Emits the corners of score row y (rows above and below are a and b); all of them without NMS.
 void select_row(const std::uint8_t* a, const std::uint8_t* m, const std::uint8_t* b, int x0, int x1,
-                int y, bool nonmax, StrongestKeeper& keep) {
+                int y, bool nonmax, const CornerSink& sink) {
   int x = x0;
 #if CV_SIMD
   const cv::v_uint8 zero = cv::vx_setzero_u8();
@@ -167,11 +182,11 @@ void select_row(const std::uint8_t* a, const std::uint8_t* m, const std::uint8_t
              (c > cv::vx_load(a + x)) & (c > cv::vx_load(a + x + 1)) & (c >= cv::vx_load(b + x - 1)) &
              (c >= cv::vx_load(b + x)) & (c >= cv::vx_load(b + x + 1));
     }
-    emit_lanes(unsigned(cv::v_signmask(mask)), x, y, m, keep);
+    emit_lanes(unsigned(cv::v_signmask(mask)), x, y, m, sink);
   }
 #endif
   for (; x < x1; ++x)
-    if (m[x] > 0 && (!nonmax || is_local_max(a, m, b, x))) keep.offer(x, y, m[x]);
+    if (m[x] > 0 && (!nonmax || is_local_max(a, m, b, x))) sink.offer(x, y, m[x]);
 }
 
 }  // namespace
@@ -194,13 +209,39 @@ std::size_t detect_fast(ConstImageU8 img, const FastConfig& cfg, ImageU8 score, 
   std::memset(score.row(y0 - 1) + x0 - 1, 0, std::size_t(x1 - x0 + 2));
   std::memset(score.row(y1) + x0 - 1, 0, std::size_t(x1 - x0 + 2));
   const Offsets off = circle_offsets(img.stride);
-  for (int y = y0; y < y1; ++y) {
-    std::uint8_t* s = score.row(y);
-    s[x0 - 1] = s[x1] = 0;
-    score_row(img.row(y), off, x0, x1, t, s);
+  const auto score_image = [&](int threshold) {
+    for (int y = y0; y < y1; ++y) {
+      std::uint8_t* s = score.row(y);
+      s[x0 - 1] = s[x1] = 0;
+      score_row(img.row(y), off, x0, x1, threshold, s);
+    }
+  };
+  const auto select = [&](const CornerSink& sink) {
+    for (int y = y0; y < y1; ++y) select_row(score.row(y - 1), score.row(y), score.row(y + 1), x0, x1, y, cfg.nonmax, sink);
+  };
+  score_image(t);
+  int t_used = t;
+  if (cfg.adaptive) {
+    // Count the corners at t; too few, and the image is scored again at the floor and the threshold
+    // lowered until target_corners reach it (or the floor does).
+    std::uint32_t hist[256] = {};
+    select(CornerSink{nullptr, hist, t});
+    std::uint32_t n = 0;
+    for (int s = t; s < 256; ++s) n += hist[s];
+    const int t_min = std::clamp(cfg.min_threshold, 1, t);
+    if (n < std::uint32_t(std::max(cfg.target_corners, 0)) && t_min < t) {
+      score_image(t_min);
+      std::fill(std::begin(hist), std::end(hist), 0u);
+      select(CornerSink{nullptr, hist, t_min});
+      n = 0;
+      for (int s = 255; s >= t_min; --s) {
+        n += hist[s];
+        t_used = s;
+        if (n >= std::uint32_t(cfg.target_corners)) break;
+      }
+    }
   }
-  for (int y = y0; y < y1; ++y)
-    select_row(score.row(y - 1), score.row(y), score.row(y + 1), x0, x1, y, cfg.nonmax, keep);
+  select(CornerSink{&keep, nullptr, t_used});
   return keep.finish();
 }
 

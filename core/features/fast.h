@@ -16,14 +16,28 @@
 namespace dub4 {
 
 struct FastConfig {
-  int threshold = 20;  // clamped to 1 .. 254 so that score 0 can mean "no corner"
+  int threshold = 20;  // clamped to 1 .. 254 so that score 0 can mean "no corner"; with `adaptive`,
+                       // the threshold while the image has enough contrast (the highest it gets)
   int border = 16;     // pixels nearer the edge are not tested; at least 3 (the circle radius)
   bool nonmax = true;  // 3x3 non-maximum suppression on the score
+  // Adaptive threshold from the image's own corner statistics. Fog, dusk and night scale local
+  // contrast down (fog by exp(-distance / visibility)), and every FAST score with it, so a fixed
+  // threshold starves exactly when contrast is low. With `adaptive`, when fewer than target_corners
+  // corners (after suppression) reach `threshold`, the threshold is lowered to the highest value
+  // that target_corners reach, but not below min_threshold, which stays above the corners sensor
+  // noise alone makes (scores 1-3 at 1-2 grey levels of noise). An image with enough contrast keeps
+  // `threshold` and costs one extra pass over the score map.
+  bool adaptive = false;
+  int min_threshold = 5;
+  int target_corners = 500;
 };
 
 // Detects corners of `img` (one channel) into `out`, which is cleared first; keypoints are in
 // raster order. `score` is caller-owned scratch of the image's size: afterwards it holds each
 // tested pixel's score, 0 for non-corners.
+//
+// With cfg.adaptive the threshold is chosen per image (see FastConfig); the score map then holds
+// the scores at or above the threshold scored at (`threshold` or min_threshold).
 //
 // Non-maximum suppression keeps a corner whose score is > its left and upper three neighbours and
 // >= its right and lower three: of two adjacent equal scores only the earlier in raster order

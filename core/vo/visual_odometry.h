@@ -28,8 +28,9 @@ struct VoConfig {
   // Capacities (the pod's memory budget for VO).
   int max_raw_corners = 8000;   // FAST output before bucketing
   int max_features = 1500;      // per frame after bucketing
-  // Detection.
-  FastConfig fast;
+  // Detection: FAST at 20, lowered per image when fewer than 500 corners reach it (fast.h), so
+  // fog, dusk and night do not starve the front end.
+  FastConfig fast{20, 16, true, true, 5, 500};
   BucketConfig buckets{12, 8, 14};
   BlurConfig brief_blur;  // smoothing before BRIEF
   // Association with the previous frame.
@@ -42,7 +43,10 @@ struct VoConfig {
   bool two_view_ba = true;        // refine motion and points together over both stereo frames
   TwoViewConfig two_view;
   bool lk_alignment = true;       // Lucas-Kanade sub-pixel alignment of stereo and temporal matches
-  AlignConfig align;
+  // min_gradient 0.1 (grey levels^2 on the smoothed image, about twice what its noise alone gives):
+  // a patch that weak still aligns to ~0.15 px, better than the SAD fit it would otherwise fall
+  // back to, which pulls towards whole pixels (in fog that fallback shrank the motion by 1.3 %).
+  AlignConfig align{4, 6, 1.5f, 0.1f};
   StereoConfig stereo;
   RansacConfig ransac;
   SolverConfig solver;
@@ -75,6 +79,9 @@ struct VoFrameView {
   const Descriptor256* descriptors = nullptr;
   const std::uint8_t* has_descriptor = nullptr;
   const Eigen::Vector4d* landmarks = nullptr;  // vehicle frame of that frame; w = 0: no stereo depth
+  // The images of that frame VO worked on (the point cues reuse them): grayscale left and right, the
+  // smoothed left (BRIEF's) and the smoothed right (empty unless lk_alignment).
+  ConstImageU8 gray_left, gray_right, smooth_left, smooth_right;
 };
 
 class VisualOdometry {
@@ -117,6 +124,7 @@ class VisualOdometry {
   int live_ = 0;
   int last_ = 0;  // slot of the frame process() last saw
   bool have_prev_ = false;
+  ConstImageU8 last_gray_l_, last_gray_r_;  // the grayscale pair of the frame process() last saw
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_k_km1: the motion prior
   Eigen::Isometry3d T_prev_key_ = Eigen::Isometry3d::Identity();  // previous frame relative to the keyframe
   int key_inliers_ = 0;                                            // first inlier count against it

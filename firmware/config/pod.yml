@@ -41,6 +41,12 @@ vo:
     border: 16
     # 3x3 non-maximum suppression of FAST scores. true|false
     nonmax: true
+    # lower the FAST threshold in images where too few corners reach it (fog, dusk, night). true|false
+    adaptive: true
+    # adaptive FAST: the lowest threshold (above sensor noise's own corners). [1, 254]
+    min_threshold: 5
+    # adaptive FAST: corners wanted before the threshold is lowered. [0, 1048576]
+    target_corners: 500
   buckets:
     # bucketing grid columns. [1, 1024]
     cols: 12
@@ -86,7 +92,7 @@ vo:
     # Lucas-Kanade: further from the start means it slid off the feature. (0, 100]
     max_shift_px: 1.5
     # Lucas-Kanade: mean squared gradient below which a patch is flat. [0, 1000000]
-    min_gradient: 4
+    min_gradient: 0.1
   stereo:
     # stereo search: smallest disparity, pixels. [0, 4096]
     min_disparity: 1

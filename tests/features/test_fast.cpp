@@ -198,6 +198,41 @@ TEST(Fast, FullOutputKeepsTheStrongest) {
   }
 }
 
+// The adaptive threshold: an image with enough corners at `threshold` is detected exactly as
+// without it; one with too few (contrast quartered, as fog does) gets the highest threshold that
+// target_corners reach, never below min_threshold, and then exactly the corners of that threshold.
+TEST(Fast, AdaptiveThresholdLowersOnlyWhenCornersAreTooFew) {
+  const OwnedImage img = test::textured_image(200, 150, 6, 5, 5);
+  OwnedImage low = img;
+  for (auto& v : low.pixels) v = std::uint8_t(128 + (int(v) - 128) / 4);
+  std::size_t at20 = 0, low_at20 = 0;
+  const std::vector<Corner> full = detect(img, {20, 16, true}, &at20);
+  detect(low, {20, 16, true}, &low_at20);
+  ASSERT_GT(at20, 100u);
+  ASSERT_LT(low_at20, at20 / 4) << "quartering the contrast should starve a fixed threshold";
+
+  EXPECT_EQ(detect(img, {20, 16, true, true, 5, int(at20)}), full) << "enough corners: nothing changes";
+
+  // The threshold adaptive detection should pick on the low-contrast image, found by trying each.
+  const int target = int(at20);
+  int expect_t = 5;
+  for (int t = 20; t >= 5; --t) {
+    std::size_t n = 0;
+    detect(low, {t, 16, true}, &n);
+    if (n >= std::size_t(target)) {
+      expect_t = t;
+      break;
+    }
+  }
+  ASSERT_LT(expect_t, 20);
+  std::size_t n_adaptive = 0;
+  EXPECT_EQ(detect(low, {20, 16, true, true, 5, target}, &n_adaptive), detect(low, {expect_t, 16, true}));
+  EXPECT_GT(n_adaptive, low_at20);
+
+  // An unreachable target stops at the floor.
+  EXPECT_EQ(detect(low, {20, 16, true, true, 7, 1 << 20}), detect(low, {7, 16, true}));
+}
+
 TEST(Fast, RejectsMismatchedScratchAndTinyImages) {
   const OwnedImage img = test::random_image(64, 48, 7);
   OwnedImage wrong(63, 48);
