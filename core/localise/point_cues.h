@@ -27,7 +27,7 @@ struct PointCueConfig {
   bool enabled[kPointCueCount] = {true, true, true, true};
   int capacity[kPointCueCount] = {1500, 600, 300, 300};
   // BRIEF on the invariant image: FAST, bucketing, smoothing as VO does on the grayscale one.
-  FastConfig fast{8, 16, true};
+  FastConfig fast{8, 16, true, true, 5, 500};  // adaptive, as VO's: the invariant image has low contrast
   BucketConfig buckets{12, 8, 6};
   BlurConfig blur;
   // SURF (both images).
