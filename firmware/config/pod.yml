@@ -175,6 +175,8 @@ cues:
   surf:
     # SURF: sampling step of the first octave, pixels. [1, 2]
     init_sample: 2
+  # stereo points further from the vehicle have no depth: a map node does not keep them, metres. (0, 1000]
+  max_landmark_range_m: 60
   # 8-bit invariant image = 128 + gain * F (eq. 2.45). (0, 1000]
   invariant_gain: 64
 
