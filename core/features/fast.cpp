@@ -222,23 +222,28 @@ std::size_t detect_fast(ConstImageU8 img, const FastConfig& cfg, ImageU8 score, 
   score_image(t);
   int t_used = t;
   if (cfg.adaptive) {
-    // Count the corners at t; too few, and the image is scored again at the floor and the threshold
-    // lowered until target_corners reach it (or the floor does).
-    std::uint32_t hist[256] = {};
-    select(CornerSink{nullptr, hist, t});
-    std::uint32_t n = 0;
-    for (int s = t; s < 256; ++s) n += hist[s];
-    const int t_min = std::clamp(cfg.min_threshold, 1, t);
-    if (n < std::uint32_t(std::max(cfg.target_corners, 0)) && t_min < t) {
-      score_image(t_min);
+    // The score of the reference_rank-th strongest corner (0 if there are fewer), from a histogram
+    // of the corners in the score map.
+    std::uint32_t hist[256];
+    const auto reference_score = [&](int scored_at) {
       std::fill(std::begin(hist), std::end(hist), 0u);
-      select(CornerSink{nullptr, hist, t_min});
-      n = 0;
-      for (int s = 255; s >= t_min; --s) {
-        n += hist[s];
-        t_used = s;
-        if (n >= std::uint32_t(cfg.target_corners)) break;
-      }
+      select(CornerSink{nullptr, hist, scored_at});
+      std::uint32_t n = 0;
+      for (int s = 255; s >= scored_at; --s)
+        if ((n += hist[s]) >= std::uint32_t(std::max(cfg.reference_rank, 1))) return s;
+      return 0;
+    };
+    const int t_min = std::clamp(cfg.min_threshold, 1, t);
+    const auto wanted = [&](int ref) {
+      return std::clamp(int(std::lround(double(cfg.reference_ratio) * ref)), t_min, t);
+    };
+    // Scores are exact at or above the threshold scored at, so a reference found at `t` stands;
+    // otherwise the image is scored again at the floor.
+    const int ref = reference_score(t);
+    t_used = wanted(ref);
+    if (t_used < t && t_min < t) {
+      score_image(t_min);
+      t_used = wanted(reference_score(t_min));
     }
   }
   select(CornerSink{&keep, nullptr, t_used});

@@ -20,16 +20,18 @@ struct FastConfig {
                        // the threshold while the image has enough contrast (the highest it gets)
   int border = 16;     // pixels nearer the edge are not tested; at least 3 (the circle radius)
   bool nonmax = true;  // 3x3 non-maximum suppression on the score
-  // Adaptive threshold from the image's own corner statistics. Fog, dusk and night scale local
-  // contrast down (fog by exp(-distance / visibility)), and every FAST score with it, so a fixed
-  // threshold starves exactly when contrast is low. With `adaptive`, when fewer than target_corners
-  // corners (after suppression) reach `threshold`, the threshold is lowered to the highest value
-  // that target_corners reach, but not below min_threshold, which stays above the corners sensor
-  // noise alone makes (scores 1-3 at 1-2 grey levels of noise). An image with enough contrast keeps
-  // `threshold` and costs one extra pass over the score map.
+  // Adaptive threshold from the image's own corner scores. Fog, dusk and night scale local contrast
+  // down (fog by exp(-distance / visibility)), and every FAST score with it, so a fixed threshold
+  // starves exactly when contrast is low. With `adaptive`, the threshold is reference_ratio x the
+  // score of the image's reference_rank-th strongest corner, clamped to [min_threshold, threshold]:
+  // scaling an image's contrast by a scales that score by a, so the same corners survive (down to
+  // min_threshold, which stays above the corners sensor noise alone makes: scores 1-3 at 1-2 grey
+  // levels of noise). An image with contrast enough for `threshold` keeps it, for one extra pass
+  // over the score map.
   bool adaptive = false;
   int min_threshold = 5;
-  int target_corners = 500;
+  int reference_rank = 50;
+  float reference_ratio = 0.2f;
 };
 
 // Detects corners of `img` (one channel) into `out`, which is cleared first; keypoints are in

@@ -28,9 +28,9 @@ struct VoConfig {
   // Capacities (the pod's memory budget for VO).
   int max_raw_corners = 8000;   // FAST output before bucketing
   int max_features = 1500;      // per frame after bucketing
-  // Detection: FAST at 20, lowered per image when fewer than 500 corners reach it (fast.h), so
-  // fog, dusk and night do not starve the front end.
-  FastConfig fast{20, 16, true, true, 5, 500};
+  // Detection: FAST at 20, or a fifth of the 50th strongest corner's score when that is lower
+  // (fast.h), so fog, dusk and night do not starve the front end.
+  FastConfig fast{20, 16, true, true, 5, 50, 0.2f};
   BucketConfig buckets{12, 8, 14};
   BlurConfig brief_blur;  // smoothing before BRIEF
   // Association with the previous frame.

@@ -41,12 +41,14 @@ vo:
     border: 16
     # 3x3 non-maximum suppression of FAST scores. true|false
     nonmax: true
-    # lower the FAST threshold in images where too few corners reach it (fog, dusk, night). true|false
+    # FAST threshold follows the image's contrast (fog, dusk, night). true|false
     adaptive: true
     # adaptive FAST: the lowest threshold (above sensor noise's own corners). [1, 254]
     min_threshold: 5
-    # adaptive FAST: corners wanted before the threshold is lowered. [0, 1048576]
-    target_corners: 500
+    # adaptive FAST: the threshold follows the score of this strongest corner. [1, 1048576]
+    reference_rank: 50
+    # adaptive FAST: threshold = this x that corner's score, within [min_threshold, threshold]. [0, 1]
+    reference_ratio: 0.2
   buckets:
     # bucketing grid columns. [1, 1024]
     cols: 12

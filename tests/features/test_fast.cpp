@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <random>
@@ -198,39 +199,35 @@ TEST(Fast, FullOutputKeepsTheStrongest) {
   }
 }
 
-// The adaptive threshold: an image with enough corners at `threshold` is detected exactly as
-// without it; one with too few (contrast quartered, as fog does) gets the highest threshold that
-// target_corners reach, never below min_threshold, and then exactly the corners of that threshold.
-TEST(Fast, AdaptiveThresholdLowersOnlyWhenCornersAreTooFew) {
+// The adaptive threshold is reference_ratio x the score of the reference_rank-th strongest corner,
+// clamped to [min_threshold, threshold], and the corners are then exactly those of that threshold:
+// checked on a textured image and on the same image with its contrast quartered (as fog does).
+TEST(Fast, AdaptiveThresholdFollowsTheImagesContrast) {
   const OwnedImage img = test::textured_image(200, 150, 6, 5, 5);
   OwnedImage low = img;
   for (auto& v : low.pixels) v = std::uint8_t(128 + (int(v) - 128) / 4);
-  std::size_t at20 = 0, low_at20 = 0;
-  const std::vector<Corner> full = detect(img, {20, 16, true}, &at20);
-  detect(low, {20, 16, true}, &low_at20);
-  ASSERT_GT(at20, 100u);
-  ASSERT_LT(low_at20, at20 / 4) << "quartering the contrast should starve a fixed threshold";
-
-  EXPECT_EQ(detect(img, {20, 16, true, true, 5, int(at20)}), full) << "enough corners: nothing changes";
-
-  // The threshold adaptive detection should pick on the low-contrast image, found by trying each.
-  const int target = int(at20);
-  int expect_t = 5;
-  for (int t = 20; t >= 5; --t) {
-    std::size_t n = 0;
-    detect(low, {t, 16, true}, &n);
-    if (n >= std::size_t(target)) {
-      expect_t = t;
-      break;
-    }
-  }
-  ASSERT_LT(expect_t, 20);
-  std::size_t n_adaptive = 0;
-  EXPECT_EQ(detect(low, {20, 16, true, true, 5, target}, &n_adaptive), detect(low, {expect_t, 16, true}));
-  EXPECT_GT(n_adaptive, low_at20);
-
-  // An unreachable target stops at the floor.
-  EXPECT_EQ(detect(low, {20, 16, true, true, 7, 1 << 20}), detect(low, {7, 16, true}));
+  const int rank = 50, t_min = 5;
+  const float ratio = 0.25f;
+  const auto expected_threshold = [&](const OwnedImage& im) {
+    std::vector<Corner> all = detect(im, {t_min, 16, true});
+    std::sort(all.begin(), all.end(), [](const Corner& x, const Corner& y) { return std::get<2>(x) > std::get<2>(y); });
+    const int ref = all.size() >= std::size_t(rank) ? std::get<2>(all[std::size_t(rank - 1)]) : 0;
+    return std::clamp(int(std::lround(ratio * float(ref))), t_min, 20);
+  };
+  const FastConfig adaptive{20, 16, true, true, t_min, rank, ratio};
+  const int t_full = expected_threshold(img), t_low = expected_threshold(low);
+  EXPECT_EQ(t_full, 20) << "the full-contrast image keeps the fixed threshold";
+  EXPECT_LT(t_low, 10) << "quartered contrast lowers it";
+  EXPECT_EQ(detect(img, adaptive), detect(img, {t_full, 16, true}));
+  EXPECT_EQ(detect(low, adaptive), detect(low, {t_low, 16, true}));
+  std::size_t fixed_low = 0, adaptive_low = 0, full = 0;
+  detect(low, {20, 16, true}, &fixed_low);
+  detect(low, adaptive, &adaptive_low);
+  detect(img, {20, 16, true}, &full);
+  EXPECT_LT(fixed_low, full / 4) << "a fixed threshold starves at quartered contrast";
+  EXPECT_GT(adaptive_low, full / 2) << "the adaptive one keeps most of the corners";
+  // Fewer corners than the rank: the floor.
+  EXPECT_EQ(detect(low, {20, 16, true, true, 7, 1 << 20, ratio}), detect(low, {7, 16, true}));
 }
 
 TEST(Fast, RejectsMismatchedScratchAndTinyImages) {
