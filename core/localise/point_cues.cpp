@@ -36,49 +36,82 @@ bool cue_on(const PointCueConfig& cfg, int t, bool invariant_ok) {
 // and buffer_bytes() adds them up for the memory budget.
 struct PointCues::Sizes {
   bool on[kPointCueCount] = {};
-  bool gray = false, inv = false, smooth_gray = false, fast = false, surf = false;
-  std::size_t px = 0, raw = 1, kps = 1, surf_kps = 1, live = 1, blur = 0;
-  SurfConfig surf_cfg;
+  bool gray = false, inv = false, smooth_gray = false, fast = false;
+  bool surf_gray = false, surf_inv = false;
+  std::size_t px = 0, raw = 1, blur = 0, total = 1;
+  std::size_t cue[kPointCueCount] = {1, 1, 1, 1};
+  std::size_t gray_kps = 1, inv_kps = 1;  // each half's keypoint scratch
+  SurfConfig surf_gray_cfg, surf_inv_cfg;
 
   Sizes(const StereoCalib& calib, const PointCueConfig& cfg, int channels) {
     const bool inv_ok = invariant_possible(calib, channels);
-    int total = 0, kp = 0, skp = 0;
+    int total_n = 0;
     for (int t = 0; t < kPointCueCount; ++t) {
       on[t] = cue_on(cfg, t, inv_ok);
       if (!on[t]) continue;
-      total += cfg.capacity[t];
-      if (t != int(FeatureType::BriefGray)) kp = std::max(kp, cfg.capacity[t]);
-      if (is_surf(FeatureType(t))) skp = std::max(skp, cfg.capacity[t]);
+      total_n += cfg.capacity[t];
+      cue[t] = std::size_t(std::max(1, cfg.capacity[t]));
     }
+    const auto cap = [&](FeatureType t) { return on[int(t)] ? cfg.capacity[int(t)] : 0; };
     px = std::size_t(std::max(calib.width, 0)) * std::size_t(std::max(calib.height, 0));
     gray = channels == 3;
     inv = on[int(FeatureType::BriefInvariant)] || on[int(FeatureType::SurfInvariant)];
     smooth_gray = on[int(FeatureType::SurfGray)];
     fast = on[int(FeatureType::BriefInvariant)];
-    surf = skp > 0;
+    surf_gray = on[int(FeatureType::SurfGray)];
+    surf_inv = on[int(FeatureType::SurfInvariant)];
     raw = std::size_t(std::max(1, fast ? cfg.capacity[1] * 16 : 1));
-    kps = std::size_t(std::max(1, kp));
-    surf_kps = std::size_t(std::max(1, skp));
-    live = std::size_t(std::max(1, total));
+    gray_kps = std::size_t(std::max(1, cap(FeatureType::SurfGray)));
+    inv_kps = std::size_t(std::max({1, cap(FeatureType::BriefInvariant), cap(FeatureType::SurfInvariant)}));
+    total = std::size_t(std::max(1, total_n));
     blur = blur_scratch_size(calib.width);
-    surf_cfg = cfg.surf;
-    surf_cfg.max_keypoints = int(surf_kps);
+    surf_gray_cfg = surf_inv_cfg = cfg.surf;
+    surf_gray_cfg.max_keypoints = std::max(1, cap(FeatureType::SurfGray));
+    surf_inv_cfg.max_keypoints = std::max(1, cap(FeatureType::SurfInvariant));
+  }
+};
+
+struct PointCues::Half {
+  BoundedVector<Keypoint> raw, kps;
+  BoundedVector<SurfKeypoint> surf_kps;
+  BoundedVector<SurfDescriptor> surf_desc;
+  BoundedVector<StereoMatch> matches;
+  BoundedVector<Eigen::Vector4d> depth;
+  std::vector<std::uint8_t> fast_scratch;
+  std::vector<std::uint16_t> blur_scratch;
+  std::unique_ptr<SurfExtractor> surf;
+
+  Half(std::size_t raw_n, std::size_t kps_n, bool with_surf, int w, int h, const SurfConfig& sc, std::size_t fast_px,
+       std::size_t blur_n)
+      : raw(raw_n), kps(kps_n), surf_kps(with_surf ? std::size_t(sc.max_keypoints) : 1),
+        surf_desc(surf_kps.capacity()), matches(kps_n), depth(kps_n), fast_scratch(fast_px), blur_scratch(blur_n) {
+    if (with_surf) surf = std::make_unique<SurfExtractor>(w, h, sc);
+  }
+  static std::uint64_t bytes(std::size_t raw_n, std::size_t kps_n, bool with_surf, int w, int h, const SurfConfig& sc,
+                             std::size_t fast_px, std::size_t blur_n) {
+    const std::size_t s = with_surf ? std::size_t(sc.max_keypoints) : 1;
+    std::uint64_t b = raw_n * sizeof(Keypoint) + kps_n * (sizeof(Keypoint) + sizeof(StereoMatch) + sizeof(Eigen::Vector4d)) +
+                      s * (sizeof(SurfKeypoint) + sizeof(SurfDescriptor)) + fast_px + blur_n * sizeof(std::uint16_t) +
+                      sizeof(Half);
+    if (with_surf) b += sizeof(SurfExtractor) + SurfExtractor::buffer_bytes(w, h, sc);
+    return b;
   }
 };
 
 std::uint64_t PointCues::buffer_bytes(const StereoCalib& calib, const PointCueConfig& cfg, int channels) {
   const Sizes z(calib, cfg, channels);
-  std::uint64_t b = z.raw * sizeof(Keypoint) +
-                    z.kps * (sizeof(Keypoint) + sizeof(StereoMatch) + sizeof(Eigen::Vector4d)) +
-                    z.surf_kps * (sizeof(SurfKeypoint) + sizeof(SurfDescriptor)) +
-                    z.live * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f)) + z.blur * sizeof(std::uint16_t);
-  b += z.px * ((z.gray ? 2 : 0) + (z.inv ? 4 : 0) + (z.smooth_gray ? 2 : 0) + (z.fast ? 1 : 0));
-  if (z.surf) b += sizeof(SurfExtractor) + SurfExtractor::buffer_bytes(calib.width, calib.height, z.surf_cfg);
+  std::uint64_t b = z.total * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f));
+  for (int t = 0; t < kPointCueCount; ++t) b += z.cue[t] * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f));
+  b += z.px * ((z.gray ? 2 : 0) + (z.inv ? 4 : 0) + (z.smooth_gray ? 2 : 0));
+  b += Half::bytes(1, z.gray_kps, z.surf_gray, calib.width, calib.height, z.surf_gray_cfg, 0, z.blur);
+  b += Half::bytes(z.raw, z.inv_kps, z.surf_inv, calib.width, calib.height, z.surf_inv_cfg, z.fast ? z.px : 0, z.blur);
   return b;
 }
 
 PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels)
     : PointCues(calib, cfg, channels, Sizes(calib, cfg, channels)) {}
+
+PointCues::~PointCues() = default;
 
 PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels, const Sizes& z)
     : cfg_(cfg),
@@ -90,85 +123,62 @@ PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int ch
       pattern_(make_brief_pattern()),
       w_(calib.width),
       h_(calib.height),
-      raw_(z.raw),
-      kps_(z.kps),
-      surf_kps_(z.surf_kps),
-      surf_desc_(z.surf_kps),
-      matches_(z.kps),
-      depth_(z.kps),
-      live_(z.live),
-      landmark_(z.live) {
+      gray_half_(std::make_unique<Half>(1, z.gray_kps, z.surf_gray, calib.width, calib.height, z.surf_gray_cfg, 0, z.blur)),
+      inv_half_(std::make_unique<Half>(z.raw, z.inv_kps, z.surf_inv, calib.width, calib.height, z.surf_inv_cfg,
+                                       z.fast ? z.px : 0, z.blur)),
+      cue_live_{BoundedVector<LiveFeature>(z.cue[0]), BoundedVector<LiveFeature>(z.cue[1]),
+                BoundedVector<LiveFeature>(z.cue[2]), BoundedVector<LiveFeature>(z.cue[3])},
+      cue_landmark_{BoundedVector<Eigen::Vector4f>(z.cue[0]), BoundedVector<Eigen::Vector4f>(z.cue[1]),
+                    BoundedVector<Eigen::Vector4f>(z.cue[2]), BoundedVector<Eigen::Vector4f>(z.cue[3])},
+      live_(z.total),
+      landmark_(z.total) {
+  static_assert(kPointCueCount == 4, "one buffer per point cue");
   for (int t = 0; t < kPointCueCount; ++t) on_[t] = z.on[t];
   if (z.gray) gray_l_.resize(z.px), gray_r_.resize(z.px);
   if (z.inv) inv_l_.resize(z.px), inv_r_.resize(z.px), smooth_il_.resize(z.px), smooth_ir_.resize(z.px);
   if (z.smooth_gray) smooth_gl_.resize(z.px), smooth_gr_.resize(z.px);
-  if (z.fast) fast_scratch_.resize(z.px);
-  blur_scratch_.resize(z.blur);
-  if (z.surf) surf_ = std::make_unique<SurfExtractor>(w_, h_, z.surf_cfg);
 }
 
 bool PointCues::active(FeatureType t) const { return int(t) < kPointCueCount && on_[int(t)]; }
 
-void PointCues::add_landmarks(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
-                              ConstImageU8 smooth_r, std::size_t first) {
-  stereo_landmarks(left, right, smooth_l, smooth_r, kps_, cfg_.stereo, geom_, calib_.T_vehicle_camera, matches_,
-                   depth_.data(), nullptr);
-  for (std::size_t i = 0; i < kps_.size(); ++i) landmark_[first + i] = depth_[i].cast<float>();
-  count_[int(t)] = int(kps_.size());
+// h.kps are cue t's keypoints, already in cue_live_[t]: their stereo landmarks into cue_landmark_[t].
+void PointCues::add_landmarks(Half& h, FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
+                              ConstImageU8 smooth_r) {
+  stereo_landmarks(left, right, smooth_l, smooth_r, h.kps, cfg_.stereo, geom_, calib_.T_vehicle_camera, h.matches,
+                   h.depth.data(), nullptr);
+  BoundedVector<Eigen::Vector4f>& out = cue_landmark_[int(t)];
+  out.clear();
+  for (std::size_t i = 0; i < h.kps.size(); ++i) out.push_back(h.depth[i].cast<float>());
 }
 
-void PointCues::add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
+void PointCues::add_surf(Half& h, FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
                          ConstImageU8 smooth_r) {
-  const int cap = std::min(cfg_.capacity[int(t)], int(std::min(surf_kps_.capacity(), live_.capacity() - live_.size())));
-  const int n = surf_->extract(left, surf_kps_.data(), surf_desc_.data(), cap);
-  const std::size_t first = live_.size();
-  kps_.clear();
-  for (int i = 0; i < n; ++i) {
-    const SurfKeypoint& k = surf_kps_[std::size_t(i)];
-    kps_.push_back(Keypoint{k.x, k.y, k.response});
-    live_.push_back(LiveFeature{Eigen::Vector2f(k.x, k.y), t, FeatureDescriptor(surf_desc_[std::size_t(i)])});
+  BoundedVector<LiveFeature>& live = cue_live_[int(t)];
+  const int cap = int(std::min(h.surf_kps.capacity(), live.capacity()));
+  const int n = std::max(0, h.surf->extract(left, h.surf_kps.data(), h.surf_desc.data(), cap));
+  h.kps.clear();
+  for (int i = 0; i < n && !h.kps.full(); ++i) {
+    const SurfKeypoint& k = h.surf_kps[std::size_t(i)];
+    h.kps.push_back(Keypoint{k.x, k.y, k.response});
+    live.push_back(LiveFeature{Eigen::Vector2f(k.x, k.y), t, FeatureDescriptor(h.surf_desc[std::size_t(i)])});
   }
-  landmark_.resize(live_.size());
-  add_landmarks(t, left, right, smooth_l, smooth_r, first);
+  add_landmarks(h, t, left, right, smooth_l, smooth_r);
 }
 
-void PointCues::add_surf_gray(ConstImageU8 gl, ConstImageU8 gr) {
-  if (on_[int(FeatureType::SurfGray)]) {
-    // VO's smoothed pair of this frame when it has one (its smoothing is BRIEF's, as here).
-    if (!vo_smooth_l_.empty() && !vo_smooth_r_.empty()) {
-      add_surf(FeatureType::SurfGray, gl, gr, vo_smooth_l_, vo_smooth_r_);
-      return;
-    }
-    const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
-    if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, blur_scratch_), blur(gr, sr, cfg_.blur, blur_scratch_);
-    add_surf(FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
-  }
-}
-
-void PointCues::extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
-  extract_cues(left, right, vo);
-  const float r2 = cfg_.max_landmark_range_m * cfg_.max_landmark_range_m;
-  for (Eigen::Vector4f& X : landmark_)
-    if (X.w() != 0 && X.head<3>().squaredNorm() > r2 * X.w() * X.w()) X.setZero();
-}
-
-void PointCues::extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
-  live_.clear();
-  landmark_.clear();
-  for (int& c : count_) c = 0;
+void PointCues::extract_gray(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
+  for (FeatureType t : {FeatureType::BriefGray, FeatureType::SurfGray}) cue_live_[int(t)].clear(), cue_landmark_[int(t)].clear();
   if (left.width != w_ || left.height != h_ || right.width != w_ || right.height != h_) return;
   // BRIEF-gray: VO's own features, with VO's stereo landmarks.
   if (on_[int(FeatureType::BriefGray)]) {
-    int n = 0;
-    for (std::size_t k = 0; k < vo.count && n < cfg_.capacity[0] && !live_.full(); ++k) {
+    BoundedVector<LiveFeature>& live = cue_live_[0];
+    for (std::size_t k = 0; k < vo.count && !live.full(); ++k) {
       if (!vo.has_descriptor[k]) continue;
-      live_.push_back(LiveFeature{Eigen::Vector2f(vo.keypoints[k].x, vo.keypoints[k].y), FeatureType::BriefGray,
-                                  FeatureDescriptor(vo.descriptors[k])});
-      landmark_.push_back(vo.landmarks[k].cast<float>());
-      ++n;
+      live.push_back(LiveFeature{Eigen::Vector2f(vo.keypoints[k].x, vo.keypoints[k].y), FeatureType::BriefGray,
+                                 FeatureDescriptor(vo.descriptors[k])});
+      cue_landmark_[0].push_back(vo.landmarks[k].cast<float>());
     }
-    count_[0] = n;
   }
+  if (!on_[int(FeatureType::SurfGray)]) return;
   ConstImageU8 gl = left, gr = right;
   if (!vo.gray_left.empty() && vo.gray_left.width == w_ && vo.gray_right.width == w_) {  // VO's, this frame
     gl = vo.gray_left, gr = vo.gray_right;
@@ -180,40 +190,68 @@ void PointCues::extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFram
   } else if (left.channels != 1) {
     return;
   }
-  vo_smooth_l_ = vo.smooth_left;
-  vo_smooth_r_ = vo.smooth_right;
-  // In cue order: brief-inv, surf-gray, surf-inv.
-  const bool inv = (on_[int(FeatureType::BriefInvariant)] || on_[int(FeatureType::SurfInvariant)]) && left.channels == 3;
-  if (!inv) {
-    add_surf_gray(gl, gr);
+  // VO's smoothed pair of this frame when it has one (its smoothing is BRIEF's, as here).
+  if (!vo.smooth_left.empty() && !vo.smooth_right.empty()) {
+    add_surf(*gray_half_, FeatureType::SurfGray, gl, gr, vo.smooth_left, vo.smooth_right);
     return;
   }
+  const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
+  if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, gray_half_->blur_scratch), blur(gr, sr, cfg_.blur, gray_half_->blur_scratch);
+  add_surf(*gray_half_, FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
+}
+
+void PointCues::extract_invariant(ConstImageU8 left, ConstImageU8 right) {
+  for (FeatureType t : {FeatureType::BriefInvariant, FeatureType::SurfInvariant})
+    cue_live_[int(t)].clear(), cue_landmark_[int(t)].clear();
+  if (left.width != w_ || left.height != h_ || right.width != w_ || right.height != h_ || left.channels != 3 ||
+      right.channels != 3)
+    return;
+  if (!on_[int(FeatureType::BriefInvariant)] && !on_[int(FeatureType::SurfInvariant)]) return;
+  Half& h = *inv_half_;
   const ImageU8 il = make_view(inv_l_.data(), w_, h_), ir = make_view(inv_r_.data(), w_, h_);
   illumination_invariant_u8(left, il, inv_cfg_, inv_tables_);
   illumination_invariant_u8(right, ir, inv_cfg_, inv_tables_);
   const ImageU8 sl = make_view(smooth_il_.data(), w_, h_), sr = make_view(smooth_ir_.data(), w_, h_);
-  blur(as_const(il), sl, cfg_.blur, blur_scratch_);
-  blur(as_const(ir), sr, cfg_.blur, blur_scratch_);
+  blur(as_const(il), sl, cfg_.blur, h.blur_scratch);
+  blur(as_const(ir), sr, cfg_.blur, h.blur_scratch);
   if (on_[int(FeatureType::BriefInvariant)]) {
-    raw_.clear();
-    detect_fast(as_const(il), cfg_.fast, make_view(fast_scratch_.data(), w_, h_), raw_);
-    kps_.clear();
-    bucket_keypoints(raw_, w_, h_, cfg_.buckets, kps_);
-    const std::size_t first = live_.size();
+    BoundedVector<LiveFeature>& live = cue_live_[int(FeatureType::BriefInvariant)];
+    h.raw.clear();
+    detect_fast(as_const(il), cfg_.fast, make_view(h.fast_scratch.data(), w_, h_), h.raw);
+    h.kps.clear();
+    bucket_keypoints(h.raw, w_, h_, cfg_.buckets, h.kps);
     // Keep the bucketed keypoints BRIEF can describe (not too near the border), up to the cue's capacity.
     std::size_t kept = 0;
-    for (std::size_t i = 0; i < kps_.size() && int(kept) < cfg_.capacity[1] && !live_.full(); ++i) {
+    for (std::size_t i = 0; i < h.kps.size() && !live.full(); ++i) {
       Descriptor256 d;
-      if (!compute_brief(as_const(sl), kps_[i], pattern_, d)) continue;
-      kps_[kept++] = kps_[i];
-      live_.push_back(LiveFeature{Eigen::Vector2f(kps_[i].x, kps_[i].y), FeatureType::BriefInvariant, FeatureDescriptor(d)});
+      if (!compute_brief(as_const(sl), h.kps[i], pattern_, d)) continue;
+      h.kps[kept++] = h.kps[i];
+      live.push_back(LiveFeature{Eigen::Vector2f(h.kps[i].x, h.kps[i].y), FeatureType::BriefInvariant, FeatureDescriptor(d)});
     }
-    kps_.resize(kept);
-    landmark_.resize(live_.size());
-    add_landmarks(FeatureType::BriefInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr), first);
+    h.kps.resize(kept);
+    add_landmarks(h, FeatureType::BriefInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr));
   }
-  add_surf_gray(gl, gr);
-  if (on_[int(FeatureType::SurfInvariant)]) add_surf(FeatureType::SurfInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr));
+  if (on_[int(FeatureType::SurfInvariant)])
+    add_surf(h, FeatureType::SurfInvariant, as_const(il), as_const(ir), as_const(sl), as_const(sr));
+}
+
+void PointCues::combine() {
+  live_.clear();
+  landmark_.clear();
+  for (int& c : count_) c = 0;
+  const float r2 = cfg_.max_landmark_range_m * cfg_.max_landmark_range_m;
+  for (int t = 0; t < kPointCueCount; ++t) {
+    if (!on_[t]) continue;
+    const BoundedVector<LiveFeature>& live = cue_live_[t];
+    const BoundedVector<Eigen::Vector4f>& lm = cue_landmark_[t];
+    for (std::size_t i = 0; i < live.size() && i < lm.size() && !live_.full(); ++i) {
+      Eigen::Vector4f X = lm[i];
+      if (X.w() != 0 && X.head<3>().squaredNorm() > r2 * X.w() * X.w()) X.setZero();  // too far: no depth
+      live_.push_back(live[i]);
+      landmark_.push_back(X);
+      ++count_[t];
+    }
+  }
 }
 
 }  // namespace dub4

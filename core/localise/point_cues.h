@@ -27,7 +27,7 @@ struct PointCueConfig {
   bool enabled[kPointCueCount] = {true, true, true, true};
   int capacity[kPointCueCount] = {1500, 600, 300, 300};
   // BRIEF on the invariant image: FAST, bucketing, smoothing as VO does on the grayscale one.
-  FastConfig fast{8, 16, true, true, 5, 500};  // adaptive, as VO's: the invariant image has low contrast
+  FastConfig fast{20, 16, true, true, 5, 50, 0.2f};  // adaptive, as VO's: the invariant image has low contrast
   BucketConfig buckets{12, 8, 6};
   BlurConfig blur;
   // SURF (both images).
@@ -54,6 +54,9 @@ class PointCues {
  public:
   // channels: the camera's (1 = monochrome: the invariant cues are off, see invariant_available()).
   PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels);
+  ~PointCues();
+  PointCues(const PointCues&) = delete;
+  PointCues& operator=(const PointCues&) = delete;
   // What the constructor allocates for this configuration and camera (the pod's memory budget).
   static std::uint64_t buffer_bytes(const StereoCalib& calib, const PointCueConfig& cfg, int channels);
 
@@ -65,18 +68,29 @@ class PointCues {
   int capacity() const { return int(live_.capacity()); }
 
   // left/right: the stereo pair VO was given for this frame; vo: VO's view of it (VoFrameView).
-  void extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo);
+  void extract(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo) {
+    extract_invariant(left, right);
+    extract_gray(left, right, vo);
+    combine();
+  }
+  // The same in two halves with separate buffers, which a caller may run at the same time on two
+  // threads (the pod runs the invariant half while VO runs), then combine() once both are done:
+  // - extract_invariant: brief-inv and surf-inv; needs only the colour pair;
+  // - extract_gray: brief-gray (VO's features) and surf-gray; needs VO's view of this frame.
+  void extract_invariant(ConstImageU8 left, ConstImageU8 right);
+  void extract_gray(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo);
+  void combine();  // every cue's features in cue order into view(); the range rule
+
   CueFrameView view() const { return {int(live_.size()), live_.data(), landmark_.data()}; }
   int count(FeatureType t) const { return count_[int(t)]; }
 
  private:
   struct Sizes;
-  void extract_cues(ConstImageU8 left, ConstImageU8 right, const VoFrameView& vo);
-  void add_surf_gray(ConstImageU8 gray_left, ConstImageU8 gray_right);
+  struct Half;  // one half's scratch: keypoints, SURF, stereo matches, smoothing
   PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int channels, const Sizes& sizes);
-  void add_surf(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l, ConstImageU8 smooth_r);
-  void add_landmarks(FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
-                     ConstImageU8 smooth_r, std::size_t first);
+  void add_surf(Half& h, FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l, ConstImageU8 smooth_r);
+  void add_landmarks(Half& h, FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
+                     ConstImageU8 smooth_r);
 
   PointCueConfig cfg_;
   StereoCalib calib_;
@@ -88,18 +102,13 @@ class PointCues {
   BriefPattern pattern_;
   int w_, h_;
   std::vector<std::uint8_t> gray_l_, gray_r_, inv_l_, inv_r_, smooth_gl_, smooth_gr_, smooth_il_, smooth_ir_;
-  std::vector<std::uint8_t> fast_scratch_;
-  std::vector<std::uint16_t> blur_scratch_;
-  BoundedVector<Keypoint> raw_, kps_;
-  BoundedVector<SurfKeypoint> surf_kps_;
-  BoundedVector<SurfDescriptor> surf_desc_;
-  BoundedVector<StereoMatch> matches_;
-  BoundedVector<Eigen::Vector4d> depth_;
-  std::unique_ptr<SurfExtractor> surf_;
+  std::unique_ptr<Half> gray_half_, inv_half_;
+  // Each cue's features of this frame (written by its half), then all of them in cue order.
+  BoundedVector<LiveFeature> cue_live_[kPointCueCount];
+  BoundedVector<Eigen::Vector4f> cue_landmark_[kPointCueCount];
   BoundedVector<LiveFeature> live_;
   BoundedVector<Eigen::Vector4f> landmark_;
   int count_[kFeatureTypeCount] = {};
-  ConstImageU8 vo_smooth_l_, vo_smooth_r_;  // VO's smoothed pair of the frame being extracted
 };
 
 // Calls emit(const MapLandmark&) for each feature a map node keeps (those with stereo depth), in

@@ -160,8 +160,8 @@ cues:
     enabled: true
     # capacity: brief-inv features per frame, and per map node. [0, 65536]
     capacity: 600
-    # brief-inv: FAST threshold on the invariant image (bucketing keeps each cell's strongest). [1, 254]
-    fast_threshold: 8
+    # brief-inv: highest FAST threshold on the invariant image (lowered by contrast as VO's, vo.fast.*). [1, 254]
+    fast_threshold: 20
     # brief-inv: corners kept per cell of the 12 x 8 grid. [1, 65536]
     per_cell: 6
   surf_gray:
@@ -290,6 +290,8 @@ pipeline:
   coast_sigma_m: 0.02
   # VO failed: per-frame rotation uncertainty floor of the constant-velocity motion, degrees (1 sigma). [0, 180]
   coast_sigma_deg: 0.2
+  # extract the invariant cues on a thread of their own while VO runs (same output, less latency). true|false
+  cue_thread: true
 
 map:
   # pod map bundle file; empty: not set

@@ -47,6 +47,7 @@ struct PipelineSettings {
   double coast_sigma_fraction = pipeline::PipelineConfig{}.coast_sigma_fraction;
   double coast_sigma_m = pipeline::PipelineConfig{}.coast_sigma_m;
   double coast_sigma_deg = pipeline::PipelineConfig{}.coast_sigma_deg;
+  bool cue_thread = pipeline::PipelineConfig{}.cue_thread;
 };
 
 struct MapSettings {

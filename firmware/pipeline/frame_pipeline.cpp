@@ -38,9 +38,26 @@ FramePipeline::FramePipeline(const StereoCalib& calib, const PipelineConfig& cfg
   if (want_invariant && !cues_.invariant_available())
     std::fprintf(stderr, "dub4: %s camera: the invariant cues (brief-inv, surf-inv) are off\n",
                  cfg.camera_channels == 3 ? "no invariance alpha in the calibration of this" : "monochrome");
+  if (cfg.cue_thread && (cues_.active(FeatureType::BriefInvariant) || cues_.active(FeatureType::SurfInvariant)))
+    cue_thread_ = std::thread([this] { cue_thread_main(); });
 }
 
-FramePipeline::~FramePipeline() = default;
+FramePipeline::~FramePipeline() {
+  if (cue_thread_.joinable()) {
+    quit_.store(true);
+    go_.release();
+    cue_thread_.join();
+  }
+}
+
+void FramePipeline::cue_thread_main() {
+  for (;;) {
+    go_.acquire();
+    if (quit_.load()) return;
+    cues_.extract_invariant(job_left_, job_right_);
+    done_.release();
+  }
+}
 
 mapstore::BundleStatus FramePipeline::open_map(const char* path) {
   mapstore::BundleStatus st = bundle_.open(path, calib_hash(calib_));
@@ -63,6 +80,12 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
 
 const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
                                           const runtime::FrameClock& clock, runtime::Clock::time_point t_in) {
+  const bool parallel = cue_thread_.joinable();
+  if (parallel) {  // the invariant cues need only the pair: they run while VO does
+    job_left_ = left;
+    job_right_ = right;
+    go_.release();
+  }
   out_.vo = vo_.process(left, right, frame_index);
   // The motion the localiser carries its prior with. VO's when it worked; when it failed, coast on a
   // constant-velocity model (the last good motion) whose uncertainty grows with every such frame.
@@ -85,7 +108,13 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
     out_.motion_cov.setZero();
   }
   out_.map_fault = false;
-  cues_.extract(left, right, vo_.last_frame());
+  if (parallel) {
+    cues_.extract_gray(left, right, vo_.last_frame());
+    done_.acquire();
+    cues_.combine();
+  } else {
+    cues_.extract(left, right, vo_.last_frame());
+  }
   if (!loc_) return out_;
   const CueFrameView f = cues_.view();
   int extra_cues = 0;

@@ -4,7 +4,10 @@
 // a map node. Everything is allocated by the constructor and open_map(); process() allocates nothing.
 // The pod runtime and dub4-eval both run this, so what is evaluated is what the pod does.
 #include <Eigen/Geometry>
+#include <atomic>
 #include <memory>
+#include <semaphore>
+#include <thread>
 #include <vector>
 
 #include "core/camera/stereo_calib.h"
@@ -21,6 +24,8 @@ struct PipelineConfig {
   VoConfig vo;
   PointCueConfig cues;     // which point cues the localiser matches (BRIEF-gray is VO's own)
   int camera_channels = 3;  // 1: a monochrome camera, the invariant cues are off
+  // Extract the invariant cues on a thread of their own while VO runs (same output, less latency).
+  bool cue_thread = true;
   LocaliserConfig localiser;
   mapstore::BundleCapacity bundle;  // as the pod configuration (firmware/config/pod.yml) defaults it
   runtime::PoolConfig pool;
@@ -73,10 +78,18 @@ class FramePipeline {
   class BundleLandmarks;
   static LocaliserConfig fitted(LocaliserConfig c, const runtime::PoolConfig& pool, std::uint32_t max_nodes);
 
+  void cue_thread_main();
+
   PipelineConfig cfg_;
   StereoCalib calib_;
   VisualOdometry vo_;
   PointCues cues_;
+  // The invariant half of the cues runs here during VO when cue_thread is set: the frame thread hands
+  // over the pair (go_), VO and the gray half run, then it waits for done_. Started at construction.
+  std::thread cue_thread_;
+  std::binary_semaphore go_{0}, done_{0};
+  std::atomic<bool> quit_{false};
+  ConstImageU8 job_left_, job_right_;
   mapstore::MapBundle bundle_;
   std::unique_ptr<BundleLandmarks> source_;
   std::unique_ptr<Localiser> loc_;
