@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "core/image/grayscale.h"
+#include "core/vo/stereo_depth.h"
 
 namespace dub4 {
 
@@ -91,28 +92,13 @@ void VisualOdometry::extract(ConstImageU8 left, ConstImageU8 right, Frame& f) {
   f.has_descriptor.resize(f.keypoints.size());
   f.landmark.resize(f.keypoints.size());
   f.disparity.resize(f.keypoints.size());
-  for (std::size_t i = 0; i < f.keypoints.size(); ++i) {
+  for (std::size_t i = 0; i < f.keypoints.size(); ++i)
     f.has_descriptor[i] = compute_brief(as_const(smooth), f.keypoints[i], pattern_, f.descriptors[i]) ? 1 : 0;
-    f.landmark[i] = Eigen::Vector4d(0, 0, 0, 0);  // no depth until stereo says so
-    f.disparity[i] = 0;
-  }
-  matches_.clear();
-  match_stereo(left, right, f.keypoints, cfg_.stereo, matches_);
   ImageU8 smooth_r = make_view(smooth_right_.data(), right.width, right.height, 1);
   if (cfg_.lk_alignment) blur(right, smooth_r, cfg_.brief_blur, blur_scratch_);
-  for (StereoMatch& m : matches_) {
-    const Keypoint& k = f.keypoints[std::size_t(m.left_index)];
-    if (cfg_.lk_alignment && m.right_y == k.y) {
-      float xr = k.x - m.disparity;
-      if (align_patch_1d(as_const(smooth), int(k.x), int(k.y), as_const(smooth_r), xr, int(k.y), cfg_.align) &&
-          k.x - xr > 0.1f)
-        m.disparity = k.x - xr;
-    }
-    const Eigen::Vector3d pc = triangulate(stereo_geom_, k.x, k.y, m.disparity);
-    const Eigen::Vector3d pv = calib_.T_vehicle_camera * pc;
-    f.landmark[std::size_t(m.left_index)] = Eigen::Vector4d(pv.x(), pv.y(), pv.z(), 1.0);
-    f.disparity[std::size_t(m.left_index)] = m.disparity;
-  }
+  const StereoDepthConfig depth{cfg_.stereo, cfg_.lk_alignment, cfg_.align};
+  stereo_landmarks(left, right, as_const(smooth), as_const(smooth_r), f.keypoints, depth, stereo_geom_,
+                   calib_.T_vehicle_camera, matches_, f.landmark.data(), f.disparity.data());
 }
 
 void VisualOdometry::index_live(const Frame& live) {
