@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "core/features/brief.h"
-#include "core/image/grayscale.h"
 
 namespace dub4 {
 namespace {
@@ -36,7 +35,7 @@ bool cue_on(const PointCueConfig& cfg, int t, bool invariant_ok) {
 // and buffer_bytes() adds them up for the memory budget.
 struct PointCues::Sizes {
   bool on[kPointCueCount] = {};
-  bool gray = false, inv = false, smooth_gray = false, fast = false;
+  bool inv = false, fast = false;
   bool surf_gray = false, surf_inv = false;
   std::size_t px = 0, raw = 1, blur = 0, total = 1;
   std::size_t cue[kPointCueCount] = {1, 1, 1, 1};
@@ -54,9 +53,7 @@ struct PointCues::Sizes {
     }
     const auto cap = [&](FeatureType t) { return on[int(t)] ? cfg.capacity[int(t)] : 0; };
     px = std::size_t(std::max(calib.width, 0)) * std::size_t(std::max(calib.height, 0));
-    gray = channels == 3;
     inv = on[int(FeatureType::BriefInvariant)] || on[int(FeatureType::SurfInvariant)];
-    smooth_gray = on[int(FeatureType::SurfGray)];
     fast = on[int(FeatureType::BriefInvariant)];
     surf_gray = on[int(FeatureType::SurfGray)];
     surf_inv = on[int(FeatureType::SurfInvariant)];
@@ -102,7 +99,7 @@ std::uint64_t PointCues::buffer_bytes(const StereoCalib& calib, const PointCueCo
   const Sizes z(calib, cfg, channels);
   std::uint64_t b = z.total * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f));
   for (int t = 0; t < kPointCueCount; ++t) b += z.cue[t] * (sizeof(LiveFeature) + sizeof(Eigen::Vector4f));
-  b += z.px * ((z.gray ? 2 : 0) + (z.inv ? 4 : 0) + (z.smooth_gray ? 2 : 0));
+  b += z.px * (z.inv ? 4 : 0);
   b += Half::bytes(1, z.gray_kps, z.surf_gray, calib.width, calib.height, z.surf_gray_cfg, 0, z.blur);
   b += Half::bytes(z.raw, z.inv_kps, z.surf_inv, calib.width, calib.height, z.surf_inv_cfg, z.fast ? z.px : 0, z.blur);
   return b;
@@ -134,9 +131,7 @@ PointCues::PointCues(const StereoCalib& calib, const PointCueConfig& cfg, int ch
       landmark_(z.total) {
   static_assert(kPointCueCount == 4, "one buffer per point cue");
   for (int t = 0; t < kPointCueCount; ++t) on_[t] = z.on[t];
-  if (z.gray) gray_l_.resize(z.px), gray_r_.resize(z.px);
   if (z.inv) inv_l_.resize(z.px), inv_r_.resize(z.px), smooth_il_.resize(z.px), smooth_ir_.resize(z.px);
-  if (z.smooth_gray) smooth_gl_.resize(z.px), smooth_gr_.resize(z.px);
 }
 
 bool PointCues::active(FeatureType t) const { return int(t) < kPointCueCount && on_[int(t)]; }
@@ -144,7 +139,9 @@ bool PointCues::active(FeatureType t) const { return int(t) < kPointCueCount && 
 // h.kps are cue t's keypoints, already in cue_live_[t]: their stereo landmarks into cue_landmark_[t].
 void PointCues::add_landmarks(Half& h, FeatureType t, ConstImageU8 left, ConstImageU8 right, ConstImageU8 smooth_l,
                               ConstImageU8 smooth_r) {
-  stereo_landmarks(left, right, smooth_l, smooth_r, h.kps, cfg_.stereo, geom_, calib_.T_vehicle_camera, h.matches,
+  StereoDepthConfig sc = cfg_.stereo;
+  sc.lk_alignment = sc.lk_alignment && !smooth_l.empty() && !smooth_r.empty();  // no smoothed pair: SAD only
+  stereo_landmarks(left, right, smooth_l, smooth_r, h.kps, sc, geom_, calib_.T_vehicle_camera, h.matches,
                    h.depth.data(), nullptr);
   BoundedVector<Eigen::Vector4f>& out = cue_landmark_[int(t)];
   out.clear();
@@ -178,26 +175,10 @@ void PointCues::extract_gray(ConstImageU8 left, ConstImageU8 right, const VoFram
       cue_landmark_[0].push_back(vo.landmarks[k].cast<float>());
     }
   }
-  if (!on_[int(FeatureType::SurfGray)]) return;
-  ConstImageU8 gl = left, gr = right;
-  if (!vo.gray_left.empty() && vo.gray_left.width == w_ && vo.gray_right.width == w_) {  // VO's, this frame
-    gl = vo.gray_left, gr = vo.gray_right;
-  } else if (left.channels == 3 && !gray_l_.empty()) {
-    const ImageU8 a = make_view(gray_l_.data(), w_, h_), b = make_view(gray_r_.data(), w_, h_);
-    rgb_to_gray(left, a);
-    rgb_to_gray(right, b);
-    gl = as_const(a), gr = as_const(b);
-  } else if (left.channels != 1) {
-    return;
-  }
-  // VO's smoothed pair of this frame when it has one (its smoothing is BRIEF's, as here).
-  if (!vo.smooth_left.empty() && !vo.smooth_right.empty()) {
-    add_surf(*gray_half_, FeatureType::SurfGray, gl, gr, vo.smooth_left, vo.smooth_right);
-    return;
-  }
-  const ImageU8 sl = make_view(smooth_gl_.data(), w_, h_), sr = make_view(smooth_gr_.data(), w_, h_);
-  if (cfg_.stereo.lk_alignment) blur(gl, sl, cfg_.blur, gray_half_->blur_scratch), blur(gr, sr, cfg_.blur, gray_half_->blur_scratch);
-  add_surf(*gray_half_, FeatureType::SurfGray, gl, gr, as_const(sl), as_const(sr));
+  // SURF-gray on VO's grayscale pair of this frame, its disparities refined on VO's smoothed pair
+  // (smooth_right is empty without VO's lk_alignment: stereo_landmarks then does not read it).
+  if (!on_[int(FeatureType::SurfGray)] || vo.gray_left.width != w_ || vo.gray_right.width != w_) return;
+  add_surf(*gray_half_, FeatureType::SurfGray, vo.gray_left, vo.gray_right, vo.smooth_left, vo.smooth_right);
 }
 
 void PointCues::extract_invariant(ConstImageU8 left, ConstImageU8 right) {

@@ -101,7 +101,7 @@ class PointCues {
   InvariantTables inv_tables_;
   BriefPattern pattern_;
   int w_, h_;
-  std::vector<std::uint8_t> gray_l_, gray_r_, inv_l_, inv_r_, smooth_gl_, smooth_gr_, smooth_il_, smooth_ir_;
+  std::vector<std::uint8_t> inv_l_, inv_r_, smooth_il_, smooth_ir_;
   std::unique_ptr<Half> gray_half_, inv_half_;
   // Each cue's features of this frame (written by its half), then all of them in cue order.
   BoundedVector<LiveFeature> cue_live_[kPointCueCount];
