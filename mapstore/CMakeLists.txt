@@ -1,6 +1,7 @@
 # SQLite experience graph (host), the compressed pod map bundle (writer and pod loader). Knows nothing of hal.
 add_library(dub4_mapstore
   landmark_blob.cpp
+  patch_blob.cpp
   map_db.cpp
   bundle_format.cpp
   bundle_writer.cpp

@@ -39,6 +39,15 @@ INSERT INTO map_meta VALUES ('format', 'dub4-map');
 ALTER TABLE experiences ADD COLUMN cues TEXT NOT NULL DEFAULT '';
 UPDATE experiences SET cues = 'brief-gray';
 )sql",
+    // 3: the patch detectors. A place node's bank (patch_blob.h), and each node's reference to a place
+    // with T_node_place (3x4 [R | t] row-major, doubles, as edges). Maps before it have none.
+    R"sql(
+CREATE TABLE patch_banks (node INTEGER PRIMARY KEY REFERENCES nodes(id) ON DELETE CASCADE, blob BLOB NOT NULL);
+CREATE TABLE patch_refs (
+  node INTEGER PRIMARY KEY REFERENCES nodes(id) ON DELETE CASCADE,
+  place INTEGER NOT NULL REFERENCES nodes(id) ON DELETE CASCADE, transform BLOB NOT NULL CHECK (length(transform) = 96));
+CREATE INDEX patch_refs_place ON patch_refs(place);
+)sql",
 };
 constexpr int kMigrationCount = int(sizeof(kMigrations) / sizeof(kMigrations[0]));
 static_assert(kMigrationCount == kSchemaVersion, "one migration per schema version");
@@ -50,6 +59,32 @@ std::string now_utc() {
   gmtime_r(&t, &tm);
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
+}
+
+// Transforms as the 3x4 [R | t] row-major; doubles in host order, which is little-endian on every
+// target we build for (checked at compile time).
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "map blobs are little-endian");
+constexpr int kTransformBytes = 12 * int(sizeof(double));
+
+void transform_to_blob(const Eigen::Isometry3d& T, double (&tf)[12]) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) tf[r * 4 + c] = T.matrix()(r, c);
+}
+
+Eigen::Isometry3d transform_from_blob(const void* blob) {
+  double tf[12];
+  std::memcpy(tf, blob, sizeof tf);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = tf[r * 4 + c];
+  return T;
+}
+
+// Finite, with an orthonormal, right-handed rotation.
+bool rigid(const Eigen::Isometry3d& T) {
+  if (!T.matrix().allFinite()) return false;
+  const Eigen::Matrix3d R = T.linear();
+  return (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 && R.determinant() > 0;
 }
 
 // A prepared statement that finalises itself.
@@ -152,12 +187,9 @@ Result MapDb::add_node(std::int64_t experience, int sequence, double timestamp, 
 
 Result MapDb::add_edge(std::int64_t src, std::int64_t dst, EdgeKind kind, const Eigen::Isometry3d& T,
                        const Eigen::Matrix<double, 6, 6>& cov) {
-  // Transform as the 3x4 [R | t] row-major, covariance 6x6 row-major; doubles in host order, which
-  // is little-endian on every target we build for (checked at compile time below).
-  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "map blobs are little-endian");
+  // Transform as the 3x4 [R | t] row-major, covariance 6x6 row-major.
   double tf[12], cv[36];
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) tf[r * 4 + c] = T.matrix()(r, c);
+  transform_to_blob(T, tf);
   for (int r = 0; r < 6; ++r)
     for (int c = 0; c < 6; ++c) cv[r * 6 + c] = cov(r, c);
   Stmt st(db_, "INSERT INTO edges (src, dst, kind, transform, covariance) VALUES (?, ?, ?, ?, ?)");
@@ -178,6 +210,31 @@ Result MapDb::put_landmarks(std::int64_t node, const std::vector<StoredLandmark>
   sqlite3_bind_int64(st.s, 1, node);
   sqlite3_bind_blob(st.s, 2, blob.data(), int(blob.size()), SQLITE_TRANSIENT);
   if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": landmarks: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::put_patch_bank(std::int64_t node, const std::vector<PatchLandmark>& bank) {
+  std::vector<std::uint8_t> blob;
+  if (const std::string err = encode_patch_bank(bank, blob); !err.empty())
+    return Result::error(path_ + ": patch bank of node " + std::to_string(node) + ": " + err);
+  Stmt st(db_, "INSERT OR REPLACE INTO patch_banks (node, blob) VALUES (?, ?)");
+  sqlite3_bind_int64(st.s, 1, node);
+  sqlite3_bind_blob(st.s, 2, blob.data(), int(blob.size()), SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": patch bank: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::put_patch_ref(std::int64_t node, std::int64_t place, const Eigen::Isometry3d& T) {
+  if (!rigid(T))
+    return Result::error(path_ + ": patch reference of node " + std::to_string(node) +
+                         ": T_node_place is not a rigid transform (not finite, or its rotation is not orthonormal)");
+  double tf[12];
+  transform_to_blob(T, tf);
+  Stmt st(db_, "INSERT OR REPLACE INTO patch_refs (node, place, transform) VALUES (?, ?, ?)");
+  sqlite3_bind_int64(st.s, 1, node);
+  sqlite3_bind_int64(st.s, 2, place);
+  sqlite3_bind_blob(st.s, 3, tf, sizeof tf, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": patch reference: " + sqlite3_errmsg(db_));
   return {};
 }
 
@@ -262,6 +319,56 @@ Result MapDb::landmarks(std::int64_t node, std::vector<StoredLandmark>& out) con
   return {};
 }
 
+Result MapDb::patch_bank(std::int64_t node, std::vector<PatchLandmark>& out) const {
+  out.clear();
+  Stmt st(db_, "SELECT blob FROM patch_banks WHERE node = ?");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  sqlite3_bind_int64(st.s, 1, node);
+  if (sqlite3_step(st.s) != SQLITE_ROW) return {};
+  const auto* p = static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 0));
+  const std::string err = decode_patch_bank(p, std::size_t(sqlite3_column_bytes(st.s, 0)), out);
+  if (!err.empty()) return Result::error(path_ + ": node " + std::to_string(node) + ": " + err);
+  return {};
+}
+
+Result MapDb::patch_ref(std::int64_t node, std::int64_t& place, Eigen::Isometry3d& T, bool& found) const {
+  found = false;
+  place = 0;
+  T = Eigen::Isometry3d::Identity();
+  Stmt st(db_, "SELECT place, transform FROM patch_refs WHERE node = ?");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  sqlite3_bind_int64(st.s, 1, node);
+  if (sqlite3_step(st.s) != SQLITE_ROW) return {};
+  if (sqlite3_column_bytes(st.s, 1) != kTransformBytes)
+    return Result::error(path_ + ": node " + std::to_string(node) + ": malformed patch reference");
+  place = sqlite3_column_int64(st.s, 0);
+  T = transform_from_blob(sqlite3_column_blob(st.s, 1));
+  found = true;
+  return {};
+}
+
+Result MapDb::patch_places(std::vector<std::int64_t>& out) const {
+  out.clear();
+  Stmt st(db_, "SELECT node FROM patch_banks ORDER BY node");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  while (sqlite3_step(st.s) == SQLITE_ROW) out.push_back(sqlite3_column_int64(st.s, 0));
+  return {};
+}
+
+Result MapDb::patch_detector_count(std::int64_t& n) const {
+  n = 0;
+  Stmt st(db_, "SELECT node, blob FROM patch_banks");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  std::vector<PatchLandmark> bank;
+  while (sqlite3_step(st.s) == SQLITE_ROW) {
+    const std::string err = decode_patch_bank(static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 1)),
+                                              std::size_t(sqlite3_column_bytes(st.s, 1)), bank);
+    if (!err.empty()) return Result::error(path_ + ": node " + std::to_string(sqlite3_column_int64(st.s, 0)) + ": " + err);
+    n += std::int64_t(bank.size());
+  }
+  return {};
+}
+
 Result MapDb::load_graph(GraphArrays& g) const {
   g = GraphArrays{};
   std::vector<std::vector<GraphEdge>> adj;
@@ -278,13 +385,9 @@ Result MapDb::load_graph(GraphArrays& g) const {
   if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
   while (sqlite3_step(st.s) == SQLITE_ROW) {
     const long a = index(sqlite3_column_int64(st.s, 0)), b = index(sqlite3_column_int64(st.s, 1));
-    if (a < 0 || b < 0 || sqlite3_column_bytes(st.s, 3) != 96) return Result::error(path_ + ": malformed edge");
-    double tf[12];
-    std::memcpy(tf, sqlite3_column_blob(st.s, 3), sizeof tf);
+    if (a < 0 || b < 0 || sqlite3_column_bytes(st.s, 3) != kTransformBytes) return Result::error(path_ + ": malformed edge");
     const EdgeKind kind = EdgeKind(sqlite3_column_int(st.s, 2));
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = tf[r * 4 + c];
+    const Eigen::Isometry3d T = transform_from_blob(sqlite3_column_blob(st.s, 3));
     adj[std::size_t(a)].push_back(GraphEdge::make(std::uint32_t(b), kind, T));
     adj[std::size_t(b)].push_back(GraphEdge::make(std::uint32_t(a), kind, T.inverse()));
   }
@@ -382,6 +485,28 @@ Result MapDb::verify() const {
     const std::string err = decode_landmarks(static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 1)),
                                              std::size_t(sqlite3_column_bytes(st.s, 1)), tmp);
     if (!err.empty()) return Result::error(path_ + ": node " + std::to_string(sqlite3_column_int64(st.s, 0)) + ": " + err);
+  }
+  {
+    Stmt banks(db_, "SELECT node, blob FROM patch_banks");
+    std::vector<PatchLandmark> bank;
+    while (banks && sqlite3_step(banks.s) == SQLITE_ROW) {
+      const std::string err = decode_patch_bank(static_cast<const std::uint8_t*>(sqlite3_column_blob(banks.s, 1)),
+                                                std::size_t(sqlite3_column_bytes(banks.s, 1)), bank);
+      if (!err.empty())
+        return Result::error(path_ + ": node " + std::to_string(sqlite3_column_int64(banks.s, 0)) + ": " + err);
+    }
+  }
+  {
+    Stmt refs(db_, "SELECT r.node, r.place, r.transform, b.node IS NOT NULL FROM patch_refs r "
+                   "LEFT JOIN patch_banks b ON b.node = r.place ORDER BY r.node");
+    while (refs && sqlite3_step(refs.s) == SQLITE_ROW) {
+      const std::string which = path_ + ": node " + std::to_string(sqlite3_column_int64(refs.s, 0)) + ": patch reference";
+      if (!sqlite3_column_int(refs.s, 3))
+        return Result::error(which + " to node " + std::to_string(sqlite3_column_int64(refs.s, 1)) +
+                             ", which holds no patch bank");
+      if (sqlite3_column_bytes(refs.s, 2) != kTransformBytes || !rigid(transform_from_blob(sqlite3_column_blob(refs.s, 2))))
+        return Result::error(which + ": T_node_place is not a rigid transform");
+    }
   }
   // Graph connectivity: every experience is one chain, each node joined to the next by odometry.
   Stmt chain(db_, R"sql(

@@ -1,8 +1,9 @@
 #pragma once
 // The host's experience map in SQLite (thesis ch. 4): experiences, nodes, edges with 6-DOF transforms
-// and covariances, landmark BLOBs per node, paths. Versioned with PRAGMA user_version and forward
-// migrations; WAL journal with synchronous=NORMAL (never OFF), foreign keys on, and every write in a
-// transaction so a crash leaves only whole experiences. Knows nothing of hal.
+// and covariances, landmark BLOBs per node, paths, and the patch detectors of places (thesis ch. 6).
+// Versioned with PRAGMA user_version and forward migrations; WAL journal with synchronous=NORMAL
+// (never OFF), foreign keys on, and every write in a transaction so a crash leaves only whole
+// experiences. Knows nothing of hal.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
@@ -10,6 +11,7 @@
 
 #include "core/graph/graph_view.h"
 #include "mapstore/landmark_blob.h"
+#include "mapstore/patch_blob.h"
 
 struct sqlite3;
 
@@ -22,7 +24,8 @@ struct Result {
   explicit operator bool() const { return ok; }
 };
 
-constexpr int kSchemaVersion = 2;  // 2: experiences.cues (the point cues)
+// 2: experiences.cues (the point cues). 3: patch_banks and patch_refs (the patch detectors).
+constexpr int kSchemaVersion = 3;
 
 struct ExperienceInfo {
   std::int64_t id = 0;
@@ -68,6 +71,14 @@ class MapDb {
   Result add_edge(std::int64_t src, std::int64_t dst, EdgeKind kind, const Eigen::Isometry3d& T_src_dst,
                   const Eigen::Matrix<double, 6, 6>& covariance);
   Result put_landmarks(std::int64_t node, const std::vector<StoredLandmark>& landmarks);
+  // Patch detectors (thesis ch. 6). A place is a node holding a bank of patch landmarks, X in that
+  // node's vehicle frame (patch_blob.h; replaces any bank it had). Any node may reference one place
+  // with T_node_place (rigid: the place frame into the node frame), so an attempt on it can use that
+  // place's detectors; a place node needs no reference to itself (the bundle export makes it its own
+  // place). Like landmarks, they belong to the open experience's transaction when one is open, and
+  // go with their nodes (and a reference with its place) when an experience is deleted.
+  Result put_patch_bank(std::int64_t node, const std::vector<PatchLandmark>& bank);
+  Result put_patch_ref(std::int64_t node, std::int64_t place, const Eigen::Isometry3d& T_node_place);
   Result commit_experience();
   void rollback();  // also done by the destructor if an experience is open
 
@@ -79,6 +90,10 @@ class MapDb {
 
   Result experiences(std::vector<ExperienceInfo>& out) const;
   Result landmarks(std::int64_t node, std::vector<StoredLandmark>& out) const;
+  Result patch_bank(std::int64_t node, std::vector<PatchLandmark>& out) const;  // empty when it has none
+  Result patch_ref(std::int64_t node, std::int64_t& place, Eigen::Isometry3d& T_node_place, bool& found) const;
+  Result patch_places(std::vector<std::int64_t>& out) const;  // the nodes holding a bank, by id
+  Result patch_detector_count(std::int64_t& n) const;         // over every bank
   Result load_graph(GraphArrays& out) const;
   Result nodes(std::vector<NodeInfo>& out) const;
   // Path memory (thesis §5.3): one path per outing, its edges in recording order; one transaction.
@@ -89,8 +104,9 @@ class MapDb {
   Result path_id(const std::string& name, std::int64_t& id) const;
   // Bytes on disk per table and index (SQLite's dbstat), largest first.
   Result bytes_by_table(std::vector<std::pair<std::string, std::int64_t>>& out) const;
-  // Schema, foreign keys, landmark checksums and graph connectivity (each experience one odometry
-  // chain); the first fault found is reported.
+  // Schema, foreign keys, landmark and patch bank checksums, patch references (to a node with a bank,
+  // by a rigid transform) and graph connectivity (each experience one odometry chain); the first fault
+  // found is reported.
   Result verify() const;
 
  private:
