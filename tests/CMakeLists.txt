@@ -38,6 +38,10 @@ target_link_libraries(test_features PRIVATE dub4_core)
 dub4_test(test_surf features/test_surf.cpp)
 target_link_libraries(test_surf PRIVATE dub4_core)
 
+# ACF channels, the linear SVM and the int8 patch detectors (its own binary: alloc_counter.h).
+dub4_test(test_patch patch/test_patch.cpp)
+target_link_libraries(test_patch PRIVATE dub4_core)
+
 dub4_test(test_vo_parts vo/test_stereo_and_alignment.cpp vo/test_vo_kitti.cpp)
 target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)
 

@@ -24,10 +24,11 @@ constexpr double kM[3][3] = {{0.4124564, 0.3575761, 0.1804375},
                              {0.2126729, 0.7151522, 0.0721750},
                              {0.0193339, 0.1191920, 0.9503041}};
 
-// L* of Y is looked up in a table over Y in [0, 1] in steps of 1 / kYSteps (no interpolation: the
-// steepest part, L* = 903.3 Y, moves by 0.055 L* = 0.14 byte LSB within half a step).
-constexpr int kYSteps = 8192;
-constexpr int kYTable = kYSteps + 16;  // Y of white is 1 up to rounding; the guard takes the excess
+// L* of Y is interpolated linearly in a table over Y in [0, 1] in steps of 1 / kYSteps: exact on the
+// linear part (L* = 903.3 Y), within 5e-4 L* on the cube root. (Orientation bins are sensitive to it:
+// the gradient of a textured patch is a few L bytes, so the lookup must be far finer than a byte.)
+constexpr int kYSteps = 4096;
+constexpr int kYTable = kYSteps + 2;  // Y is clamped to 1 (white is 1 up to rounding)
 
 double srgb_to_linear(int v) {
   const double c = v / 255.0;
@@ -41,7 +42,7 @@ double lstar_of_y(double y) {  // Yn = 1
 struct ColourTables {
   float lin[256];          // sRGB byte -> linear
   float l_gray[256];       // gray byte -> L byte scale (exact, for 1-channel input)
-  float l_of_y[kYTable];   // Y index -> L byte scale
+  float l_of_y[kYTable][2];  // at Y = i / kYSteps: L byte scale, and its step to i + 1
   // Linear-RGB coefficients of Y, of 4X - un' d and 9Y - vn' d, and of d = X + 15 Y + 3 Z; then
   // u* - 0 = 13 L* (4X - un' d) / d (same for v*), folded into the byte scale below.
   float cy[3], cu[3], cv[3], cd[3];
@@ -53,7 +54,12 @@ struct ColourTables {
       lin[i] = float(l);
       l_gray[i] = float(lstar_of_y(l) * kLByte);
     }
-    for (int i = 0; i < kYTable; ++i) l_of_y[i] = float(lstar_of_y(std::min(1.0, double(i) / kYSteps)) * kLByte);
+    for (int i = 0; i < kYTable; ++i) {
+      const double l0 = lstar_of_y(std::min(1.0, double(i) / kYSteps)) * kLByte;
+      const double l1 = lstar_of_y(std::min(1.0, double(i + 1) / kYSteps)) * kLByte;
+      l_of_y[i][0] = float(l0);
+      l_of_y[i][1] = float(l1 - l0);
+    }
     const double xn = kM[0][0] + kM[0][1] + kM[0][2], yn = kM[1][0] + kM[1][1] + kM[1][2],
                  zn = kM[2][0] + kM[2][1] + kM[2][2];
     const double dn = xn + 15 * yn + 3 * zn, un = 4 * xn / dn, vn = 9 * yn / dn;
@@ -88,12 +94,12 @@ void add_row(float* __restrict a, const float* __restrict b, int n) {
 void sub_row(float* __restrict a, const float* __restrict b, int n) {
   for (int x = 0; x < n; ++x) a[x] -= b[x];
 }
-// L* table index of each pixel: Y = cy . (r, g, b), rounded to the table's step.
+// L* table position of each pixel: Y = cy . (r, g, b) in table steps.
 void y_index_row(const float* __restrict r, const float* __restrict g, const float* __restrict b,
                  float* __restrict yi, const float* cy, int n) {
   const float c0 = cy[0], c1 = cy[1], c2 = cy[2];
   for (int x = 0; x < n; ++x)
-    yi[x] = std::min((c0 * r[x] + c1 * g[x] + c2 * b[x]) * float(kYSteps) + 0.5f, float(kYTable - 1));
+    yi[x] = std::min((c0 * r[x] + c1 * g[x] + c2 * b[x]) * float(kYSteps), float(kYSteps));
 }
 
 void uv_row(const float* __restrict r, const float* __restrict g, const float* __restrict b,
@@ -299,7 +305,10 @@ AcfView AcfExtractor::compute(ConstImageU8 image, bool rgb_order, std::uint8_t* 
         lb[x] = T.lin[src[3 * x + bi]];
       }
       y_index_row(lr, lg, lb, yi, T.cy, w);
-      for (int x = 0; x < w; ++x) L[x] = T.l_of_y[int(yi[x])];  // gather
+      for (int x = 0; x < w; ++x) {  // gather
+        const int i = int(yi[x]);
+        L[x] = T.l_of_y[i][0] + (yi[x] - float(i)) * T.l_of_y[i][1];
+      }
       if (y < hc) uv_row(lr, lg, lb, L, U, V, T, wc);
     }
     if (y >= hc) continue;
