@@ -86,3 +86,7 @@ if(DUB4_PEER_BENCH)
                     "(Debian: apt-get install libopencv-features2d-dev).")
   endif()
 endif()
+
+# ACF channels and patch detection per candidate node (issue 12).
+add_executable(bench_patch bench_patch.cpp)
+target_link_libraries(bench_patch PRIVATE dub4_core dub4_hal dub4_host dub4_warnings)

@@ -647,6 +647,27 @@ TEST(PatchDetector, SecondBestOverLargeRanges) {
   EXPECT_EQ(hit.second, float(second));
 }
 
+TEST(PatchDetector, TallWindowsAndTilesMatchBruteForce) {
+  // 1 x 250 cells does not fit detect_patch's widened tile (scored from the bytes instead); 3 x 60 and
+  // 16 x 16 over wide ranges take several tiles.
+  const RandomAcf acf = random_acf(90, 260, 31);
+  for (auto [w, h] : {std::pair{1, 250}, std::pair{3, 60}, std::pair{16, 16}}) {
+    const PatchDetector d = random_detector(w, h, std::uint32_t(7 * w + h));
+    const int x0 = 2, y0 = 1, x1 = 90 - w, y1 = std::min(260 - h, 40);
+    const PatchHit hit = detect_patch(acf.view(), d, x0, y0, x1, y1, 2);
+    std::int64_t best = INT64_MIN;
+    int bx = 0, by = 0;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const std::int64_t s = scalar_response(acf.view(), d, x, y);
+        if (s > best) best = s, bx = x, by = y;
+      }
+    EXPECT_EQ(hit.cx, bx) << w << "x" << h;
+    EXPECT_EQ(hit.cy, by) << w << "x" << h;
+    EXPECT_FLOAT_EQ(hit.score, d.scale * float(best) + d.bias);
+  }
+}
+
 // The whole chain: an image of noise with a textured patch planted in it, its ACF, an SVM trained on
 // the patch's window (and darker / lighter copies) against windows elsewhere, the int8 detector.
 TEST(PatchDetector, FindsPlantedPatch) {
