@@ -83,8 +83,28 @@ const ColourTables& colour_tables() {
   return t;
 }
 
-inline std::uint8_t to_byte(float v) {
-  return std::uint8_t(int(std::min(std::max(v, 0.0f), 255.0f) + 0.5f));
+// Rounded to nearest (ties to even, as v_round) and clamped to 0..255.
+inline std::uint8_t to_byte(float v) { return std::uint8_t(std::lrint(std::min(std::max(v, 0.0f), 255.0f))); }
+
+// One channel of a cell row: the means of the column sums a[4 cx .. 4 cx + 3] (each a sum over the
+// cell's four rows) as bytes, written to o[cx * kAcfChannels].
+void cell_means_row(const float* __restrict a, std::uint8_t* __restrict o, int cw) {
+  int cx = 0;
+#if CV_SIMD128
+  const cv::v_float32x4 k = cv::v_setall_f32(1.0f / 16.0f), lo = cv::v_setzero_f32(), hi = cv::v_setall_f32(255.0f);
+  for (; cx + 4 <= cw; cx += 4) {
+    cv::v_float32x4 p0, p1, p2, p3;
+    cv::v_load_deinterleave(a + cx * kAcfCell, p0, p1, p2, p3);
+    const cv::v_float32x4 m = cv::v_min(cv::v_max(((p0 + p1) + (p2 + p3)) * k, lo), hi);
+    alignas(16) std::int32_t q[4];
+    cv::v_store_aligned(q, cv::v_round(m));
+    for (int j = 0; j < 4; ++j) o[(cx + j) * kAcfChannels] = std::uint8_t(q[j]);
+  }
+#endif
+  for (; cx < cw; ++cx) {
+    const float* p = a + cx * kAcfCell;
+    o[cx * kAcfChannels] = to_byte(((p[0] + p[1]) + (p[2] + p[3])) * (1.0f / 16.0f));
+  }
 }
 
 // Row helpers: restrict-qualified so that GCC vectorises them without alias checks.
@@ -275,13 +295,7 @@ AcfView AcfExtractor::compute(ConstImageU8 image, bool rgb_order, std::uint8_t* 
   // Writes the cell means of channels [k0, k0 + nk) of cell row cy from the column sums in acc.
   auto flush_cells = [&](int cy, int k0, int nk) {
     std::uint8_t* o = out + std::size_t(cy) * cw * kAcfChannels;
-    for (int k = k0; k < k0 + nk; ++k) {
-      const float* a = acc_row(k);
-      for (int cx = 0; cx < cw; ++cx) {
-        const float* p = a + cx * kAcfCell;
-        o[cx * kAcfChannels + k] = to_byte((p[0] + p[1] + p[2] + p[3]) * (1.0f / 16.0f));
-      }
-    }
+    for (int k = k0; k < k0 + nk; ++k) cell_means_row(acc_row(k), o + k, cw);
   };
 
   // --- Pass A: L (full resolution, byte scale) and the L, U, V cell means. ----------------------
