@@ -163,14 +163,16 @@ void magnitude_row(const float* __restrict L, const float* __restrict up, const 
 }
 
 // Orientation bins are centred on k * 30 degrees (k = 0..5; bin 0 takes [165, 180) and [0, 15)), so
-// axis-aligned gradients sit in the middle of a bin. With the gradient folded into the upper half
-// plane (fx, fy >= 0), a = |fx|: m = [fy >= tan15 a] + [fy >= a] + [fy >= tan75 a] counts the
-// boundaries 15, 45, 75 degrees passed by the angle from the nearer x half-axis; the bin is m for
-// fx >= 0 and (6 - m) mod 6 for fx < 0.
+// axis-aligned gradients sit in the middle of a bin. With ax = |gx|, ay = |gy|, the angle from the
+// nearer x half-axis passes 15, 45, 75 degrees when ay >= tan15 ax, ay >= ax, ay >= tan75 ax (m1, m2,
+// m3); gx gy >= 0 says the gradient lies in [0, 90] degrees (folded into [0, 180)), else in [90, 180):
+//   bin 0: !m1   bin 1: m1 !m2 (first quadrant)   bin 2: m2 !m3 (first)   bin 3: m3
+//   bin 4: m2 !m3 (second quadrant)   bin 5: m1 !m2 (second).
+// (The quadrant only matters when gx and gy are both non-zero, where the sign of gx gy is exact.)
 constexpr float kTan15 = 0.267949192f, kTan75 = 3.732050808f;
 
-// Adds row y's normalised magnitude N to the cell row's column sums: acc[0] (channel 3) and acc[1 + bin]
-// (channels 4..9), for x in [x0, x1) (interior columns: central differences in x).
+// Adds row y's normalised magnitude N to the cell row's column sums: a3 (channel 3) and a4..a9
+// (channels 4..9, by bin), for x in [x0, x1). gx = (L[x + dxr] - L[x - dxl]) * sx.
 inline void grad_channels(const float* __restrict L, const float* __restrict up, const float* __restrict dn,
                           float sy, const float* __restrict N, float* __restrict a3, float* __restrict a4,
                           float* __restrict a5, float* __restrict a6, float* __restrict a7,
@@ -179,40 +181,36 @@ inline void grad_channels(const float* __restrict L, const float* __restrict up,
 #if CV_SIMD128
   // GCC does not if-convert the ordered comparisons (-ftrapping-math), so this loop is explicit.
   const cv::v_float32x4 vsx = cv::v_setall_f32(sx), vsy = cv::v_setall_f32(sy), zero = cv::v_setzero_f32();
-  const cv::v_float32x4 one = cv::v_setall_f32(1.0f), six = cv::v_setall_f32(6.0f);
   const cv::v_float32x4 t15 = cv::v_setall_f32(kTan15), t75 = cv::v_setall_f32(kTan75);
   for (; x + 4 <= x1; x += 4) {
     const cv::v_float32x4 gx = (cv::v_load(L + x + dxr) - cv::v_load(L + x - dxl)) * vsx;
     const cv::v_float32x4 gy = (cv::v_load(dn + x) - cv::v_load(up + x)) * vsy;
-    const cv::v_float32x4 neg = gy < zero;
-    const cv::v_float32x4 fx = cv::v_select(neg, zero - gx, gx), fy = cv::v_select(neg, zero - gy, gy);
-    const cv::v_float32x4 ax = cv::v_select(fx < zero, zero - fx, fx);
-    const cv::v_float32x4 m = (one & (fy >= t15 * ax)) + (one & (fy >= ax)) + (one & (fy >= t75 * ax));
-    const cv::v_float32x4 b = cv::v_select(fx >= zero, m, cv::v_select(m == zero, zero, six - m));
+    const cv::v_float32x4 ax = cv::v_abs(gx), ay = cv::v_abs(gy);
+    const cv::v_float32x4 m1 = ay >= t15 * ax, m2 = ay >= ax, m3 = ay >= t75 * ax;
+    const cv::v_float32x4 first = gx * gy >= zero;
+    const cv::v_float32x4 s1 = m1 & ~m2, s2 = m2 & ~m3;
     const cv::v_float32x4 n = cv::v_load(N + x);
     cv::v_store(a3 + x, cv::v_load(a3 + x) + n);
-    cv::v_store(a4 + x, cv::v_load(a4 + x) + (n & (b == zero)));
-    cv::v_store(a5 + x, cv::v_load(a5 + x) + (n & (b == one)));
-    cv::v_store(a6 + x, cv::v_load(a6 + x) + (n & (b == cv::v_setall_f32(2.0f))));
-    cv::v_store(a7 + x, cv::v_load(a7 + x) + (n & (b == cv::v_setall_f32(3.0f))));
-    cv::v_store(a8 + x, cv::v_load(a8 + x) + (n & (b == cv::v_setall_f32(4.0f))));
-    cv::v_store(a9 + x, cv::v_load(a9 + x) + (n & (b == cv::v_setall_f32(5.0f))));
+    cv::v_store(a4 + x, cv::v_load(a4 + x) + (n & ~m1));
+    cv::v_store(a5 + x, cv::v_load(a5 + x) + (n & (s1 & first)));
+    cv::v_store(a6 + x, cv::v_load(a6 + x) + (n & (s2 & first)));
+    cv::v_store(a7 + x, cv::v_load(a7 + x) + (n & m3));
+    cv::v_store(a8 + x, cv::v_load(a8 + x) + (n & (s2 & ~first)));
+    cv::v_store(a9 + x, cv::v_load(a9 + x) + (n & (s1 & ~first)));
   }
 #endif
   for (; x < x1; ++x) {
     const float gx = (L[x + dxr] - L[x - dxl]) * sx, gy = (dn[x] - up[x]) * sy;
-    const float fx = gy < 0 ? -gx : gx, fy = gy < 0 ? -gy : gy;
-    const float ax = fx < 0 ? -fx : fx;
-    const float m = (fy >= kTan15 * ax ? 1.0f : 0.0f) + (fy >= ax ? 1.0f : 0.0f) + (fy >= kTan75 * ax ? 1.0f : 0.0f);
-    const float b = fx >= 0 ? m : (m == 0 ? 0.0f : 6.0f - m);
+    const float ax = std::fabs(gx), ay = std::fabs(gy);
+    const bool m1 = ay >= kTan15 * ax, m2 = ay >= ax, m3 = ay >= kTan75 * ax, first = gx * gy >= 0;
     const float n = N[x];
     a3[x] += n;
-    a4[x] += b == 0 ? n : 0.0f;
-    a5[x] += b == 1 ? n : 0.0f;
-    a6[x] += b == 2 ? n : 0.0f;
-    a7[x] += b == 3 ? n : 0.0f;
-    a8[x] += b == 4 ? n : 0.0f;
-    a9[x] += b == 5 ? n : 0.0f;
+    a4[x] += !m1 ? n : 0.0f;
+    a5[x] += m1 && !m2 && first ? n : 0.0f;
+    a6[x] += m2 && !m3 && first ? n : 0.0f;
+    a7[x] += m3 ? n : 0.0f;
+    a8[x] += m2 && !m3 && !first ? n : 0.0f;
+    a9[x] += m1 && !m2 && !first ? n : 0.0f;
   }
 }
 
