@@ -10,7 +10,8 @@
 // Usage: bench_patch [--log DIR] [--frames N] [--repeat R]
 //   --log DIR   a stereo log (hal/log/stereo_log.h). Default: /work/logs/overcast-1000m-s0.
 //   --frames N  frames, evenly spaced over the log (default 100).
-//   --repeat R  times each frame R times and keeps each frame's best run (default 3).
+//   --repeat R  times each frame R times and keeps each frame's best run (default 1; best-of runs are
+//               the time without other processes' interference, for A/B comparisons).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -85,7 +86,7 @@ struct Placed {
 
 int main(int argc, char** argv) {
   std::string dir = "/work/logs/overcast-1000m-s0";
-  int frames = 100, repeat = 3;
+  int frames = 100, repeat = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--log" && i + 1 < argc) {
