@@ -80,6 +80,11 @@ dub4_test(test_point_cues localise/test_point_cues.cpp)
 target_link_libraries(test_point_cues PRIVATE dub4_host dub4_sim dub4_core)
 target_include_directories(test_point_cues PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
+# Patch mining and the patch cue on rendered frames (its own binary: alloc_counter.h replaces malloc).
+dub4_test(test_patch_mining localise/test_patch_mining.cpp)
+target_link_libraries(test_patch_mining PRIVATE dub4_host dub4_sim dub4_core)
+target_include_directories(test_patch_mining PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
+
 dub4_test(test_eval_report eval/test_eval_report.cpp eval/test_report_json.cpp eval/test_report_html.cpp
           eval/test_report_chromium.cpp)
 # libpng reads back Chromium's screenshot of the report.

@@ -37,6 +37,9 @@ std::uint64_t calib_hash(const StereoCalib& calib);
 // The left camera as the pose solver sees it.
 MonoCamera left_camera(const StereoCalib& calib);
 
+// True when channel 0 holds the longest wavelength (R, G, B order), false for B, G, R.
+inline bool rgb_channel_order(const StereoCalib& c) { return c.channel_wavelength_nm[0] >= c.channel_wavelength_nm[2]; }
+
 // Rotation taking camera axes (x right, y down, z forward) to vehicle axes (X fwd, Y right, Z down).
 Eigen::Matrix3d camera_to_vehicle_axes();
 

@@ -33,9 +33,10 @@ NormalEquations accumulate(const Association* a, int n, const MonoCamera* cams, 
     Jacobian J;
     if (!association_error(a[i], cams[a[i].camera], T, e, &J)) continue;
     const double is = inv_sigma[type], k = cfg.huber_k[type], e2 = e.squaredNorm();
-    if (e2 <= cfg.inlier_threshold_px * cfg.inlier_threshold_px) {
+    const double ts2 = cfg.tolerance_scale[type] * cfg.tolerance_scale[type];
+    if (e2 <= cfg.inlier_threshold_px * cfg.inlier_threshold_px * ts2) {
       ++ne.inliers;
-      ne.inlier_sq += e2;
+      ne.inlier_sq += e2 / ts2;
     }
     double weight = 1;
     if (e2 <= k * k) {
@@ -164,8 +165,10 @@ PoseSolution solve_pose(const Association* a, int n, const MonoCamera* cams, int
   if (inlier_mask) {  // the mask is at the returned pose exactly
     for (int i = 0; i < n; ++i) {
       Eigen::Vector2d e;
-      inlier_mask[i] = a[i].camera < ncams && association_error(a[i], cams[a[i].camera], T, e, nullptr) &&
-                               e.norm() <= cfg.inlier_threshold_px
+      const int type = static_cast<int>(a[i].type);
+      inlier_mask[i] = type < kFeatureTypeCount && a[i].camera < ncams &&
+                               association_error(a[i], cams[a[i].camera], T, e, nullptr) &&
+                               e.norm() <= cfg.inlier_threshold_px * cfg.tolerance_scale[type]
                            ? 1
                            : 0;
     }

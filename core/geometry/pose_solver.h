@@ -23,6 +23,10 @@ struct SolverConfig {
   double sigma_px[kFeatureTypeCount] = {1.0, 1.2, 1.5, 1.5, 4.0};  // isotropic measurement noise, P_C = sigma^2 I
   double step_tolerance = 1e-6;                          // converged when |Delta| falls below this (1 um, 1 urad)
   double inlier_threshold_px = 3.0;                      // for the reported inlier count, RMS and mask
+  // Per FeatureType: an inlier is within inlier_threshold_px times this, and its error counts in the
+  // RMS divided by it (in corner pixels): a patch detection sits to a few pixels (a quarter-resolution
+  // ACF cell), so the failure checks judge it by its own accuracy. RANSAC takes the same scales.
+  double tolerance_scale[kFeatureTypeCount] = {1, 1, 1, 1, 4};
   int min_associations = 6;
 };
 
@@ -34,7 +38,7 @@ struct PoseSolution {
   // Only meaningful when status is Converged or MaxIterations; zero otherwise.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   int inliers = 0;           // associations with pixel error <= inlier_threshold_px
-  double inlier_rms_px = 0;  // RMS pixel error norm over those
+  double inlier_rms_px = 0;  // RMS pixel error norm over those (each divided by its tolerance_scale)
   int iterations = 0;        // Gauss-Newton steps taken
   double cost = 0;           // sum of Huber costs rho(r) (1/2 r^2 form) of the Mahalanobis errors
   SolveStatus status = SolveStatus::NotFinite;

@@ -2,6 +2,7 @@
 
 #include "core/common/splitmix64.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/geometry/p3p.h"
@@ -14,6 +15,7 @@ bool can_be_sampled(const Association& a) { return a.X[3] != 0 && a.X.allFinite(
 
 // Three distinct samplable indices by rejection; false if they are too rare to find quickly.
 bool draw_sample(SplitMix64& rng, const Association* a, int n, int idx[3]) {
+  if (n <= 0) return false;
   for (int k = 0; k < 3; ++k) {
     bool found = false;
     for (int attempt = 0; attempt < 64 && !found; ++attempt) {
@@ -44,16 +46,17 @@ bool squared_error(const Association& a, const MonoCamera& cam, const Eigen::Mat
 
 // Stops early once the model can no longer reach best.inliers.
 Score score_model(const Association* a, int n, const MonoCamera& cam, const Eigen::Matrix3d& R,
-                  const Eigen::Vector3d& t, double threshold2, int best_inliers) {
+                  const Eigen::Vector3d& t, const double* threshold2, int best_inliers) {
   Score s;
   for (int i = 0; i < n; ++i) {
     double e2;
-    if (squared_error(a[i], cam, R, t, e2) && e2 <= threshold2) {
+    const double th2 = threshold2[int(a[i].type) < kFeatureTypeCount ? int(a[i].type) : 0];
+    if (squared_error(a[i], cam, R, t, e2) && e2 <= th2) {
       ++s.inliers;
       s.samplable_inliers += a[i].X[3] != 0;
-      s.error += e2;
+      s.error += e2 * (threshold2[0] / th2);  // in the first cue's pixels
     } else {
-      s.error += threshold2;
+      s.error += threshold2[0];
       if (s.inliers + (n - 1 - i) < best_inliers) break;
     }
   }
@@ -79,7 +82,17 @@ RansacResult ransac_pose(const Association* a, int n, const MonoCamera& cam, con
 
   const Eigen::Matrix3d K_inv_scale = Eigen::Vector3d(1 / cam.fx, 1 / cam.fy, 1).asDiagonal();
   const Eigen::Vector3d principal(cam.cx, cam.cy, 0);
-  const double threshold2 = cfg.inlier_threshold_px * cfg.inlier_threshold_px;
+  double threshold2[kFeatureTypeCount];
+  for (int k = 0; k < kFeatureTypeCount; ++k) {
+    const double th = cfg.inlier_threshold_px * (cfg.tolerance_scale[k] > 0 ? cfg.tolerance_scale[k] : 1.0);
+    threshold2[k] = th * th;
+  }
+  const auto th2_of = [&threshold2](const Association& x) {
+    return threshold2[int(x.type) < kFeatureTypeCount ? int(x.type) : 0];
+  };
+  int prefix_samplable = 0;
+  for (int i = 0; i < std::min(cfg.sample_prefix, n); ++i) prefix_samplable += can_be_sampled(a[i]);
+  const int prefix = prefix_samplable >= 3 ? std::min(cfg.sample_prefix, n) : 0;
   SplitMix64 rng(seed);
 
   Score best;
@@ -91,7 +104,8 @@ RansacResult ransac_pose(const Association* a, int n, const MonoCamera& cam, con
   while (result.iterations < needed) {
     ++result.iterations;
     int idx[3];
-    if (!draw_sample(rng, a, n, idx)) continue;
+    const bool from_prefix = prefix > 0 && result.iterations <= cfg.prefix_iterations;
+    if (!draw_sample(rng, a, from_prefix ? prefix : n, idx)) continue;
     Eigen::Vector3d bearings[3], points[3];
     for (int k = 0; k < 3; ++k) {
       const Association& s = a[idx[k]];
@@ -121,7 +135,7 @@ RansacResult ransac_pose(const Association* a, int n, const MonoCamera& cam, con
   result.T_live_ref = cam.T_camera_vehicle.inverse() * T_camera_ref;
   for (int i = 0; i < n; ++i) {
     double e2;
-    const bool inlier = squared_error(a[i], cam, best_R, best_t, e2) && e2 <= threshold2;
+    const bool inlier = squared_error(a[i], cam, best_R, best_t, e2) && e2 <= th2_of(a[i]);
     if (inlier_mask) inlier_mask[i] = inlier ? 1 : 0;
     result.inliers += inlier;
   }

@@ -16,6 +16,12 @@ struct RansacConfig {
   double confidence = 0.999;  // z: probability of drawing at least one all-inlier sample
   int max_iterations = 300;   // hard cap on samples drawn
   int min_inliers = 8;        // fewer than this and the result is not ok
+  // Per FeatureType: an association is an inlier within inlier_threshold_px times its cue's scale
+  // (a patch sits to a few pixels, a corner to one).
+  double tolerance_scale[kFeatureTypeCount] = {1, 1, 1, 1, 1};
+  // The first prefix_iterations samples are drawn only from associations [0, sample_prefix): a caller
+  // puts its most reliable cue first (thesis fig. 7.10: the patches' pose finds the point inliers).
+  int sample_prefix = 0, prefix_iterations = 0;
 };
 
 struct RansacResult {

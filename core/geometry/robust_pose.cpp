@@ -32,8 +32,11 @@ PoseSolution RobustPoseEstimator::estimate(const Association* a, int n, const Mo
     // Re-select over all associations at the refined pose, with RANSAC's threshold.
     for (int i = 0; i < n; ++i) {
       Eigen::Vector2d e;
+      const int type = int(a[i].type) < kFeatureTypeCount ? int(a[i].type) : 0;
       mask_[std::size_t(i)] =
-          association_error(a[i], cam, T, e, nullptr) && e.norm() <= ransac.inlier_threshold_px ? 1 : 0;
+          association_error(a[i], cam, T, e, nullptr) && e.norm() <= ransac.inlier_threshold_px * ransac.tolerance_scale[type]
+              ? 1
+              : 0;
     }
   }
   if (inlier_mask)

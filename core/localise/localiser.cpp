@@ -38,7 +38,7 @@ Localiser::Localiser(const MonoCamera& camera, int width, int height, const Loca
   slots_.resize(cfg.max_attempts);
   matchers_.reserve(cfg.max_workers);
   for (std::uint32_t w = 0; w < cfg.max_workers; ++w) 
-    matchers_.push_back(std::make_unique<NodeMatcher>(camera, width, height, cfg.max_live, cfg.max_landmarks));
+    matchers_.push_back(std::make_unique<NodeMatcher>(camera, width, height, cfg.max_live, cfg.max_landmarks, cfg.max_patches));
 }
 
 void Localiser::set_map(const GraphView& graph, const NodeLandmarkSource* landmarks) {
@@ -107,7 +107,18 @@ void Localiser::attempt(int rank, int worker) {
   s.landmarks = count;
   // The stream depends on the frame and the node only: the same whichever worker runs it.
   const std::uint64_t seed = frame_ * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(s.node) + 1) * 0xBF58476D1CE4E5B9ull;
-  s.match = matchers_[std::size_t(worker)]->match(live_, n_live_, lms, int(count), &prior_[std::size_t(rank)], cfg_.match, seed);
+  PatchInput pin;
+  const PatchInput* patches = nullptr;
+  std::uint32_t n_patches = 0;
+  if (!acf_.empty() && cfg_.max_patches > 0 && source_->patches(s.node, pin.bank, n_patches, pin.T_node_place)) {
+    pin.acf = acf_;
+    pin.count = int(std::min<std::uint32_t>(n_patches, std::uint32_t(cfg_.max_patches)));
+    pin.prior_covariance = &cov_;
+    patches = &pin;
+    s.patches = std::uint32_t(pin.count);
+  }
+  s.match = matchers_[std::size_t(worker)]->match(live_, n_live_, lms, int(count), &prior_[std::size_t(rank)], cfg_.match,
+                                                   seed, patches);
   if (!s.match.ok()) return;
   // Check (iv): the match must agree with VO's account of the motion since the last localisation.
   // Before the first one the prior is only the configured start: nothing to agree with.

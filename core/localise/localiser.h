@@ -33,6 +33,12 @@ class NodeLandmarkSource {
   virtual ~NodeLandmarkSource() = default;
   // False when the node is not available (for example not in the pod's cache).
   virtual bool landmarks(std::uint32_t node, const MapLandmark*& out, std::uint32_t& count) const = 0;
+  // The patch bank of the node's place (thesis ch. 6) and the place frame's pose in the node's frame;
+  // false when the node has no place or its bank is not available.
+  virtual bool patches(std::uint32_t /*node*/, const PatchLandmark*& /*bank*/, std::uint32_t& /*count*/,
+                       Eigen::Isometry3d& /*T_node_place*/) const {
+    return false;
+  }
 };
 
 enum class RankingPolicy : std::uint8_t { Distance, Path };
@@ -45,6 +51,7 @@ struct LocaliserConfig {
   std::uint32_t max_attempts = 16;       // N_p * N_r per frame
   std::uint32_t max_workers = 4;         // matchers, one per worker thread
   int max_live = 2700, max_landmarks = 2700;  // every point cue: 1500 + 600 + 300 + 300 (PointCueConfig)
+  int max_patches = 128;                 // detectors one attempt runs (a place's bank; 0: no patch cue)
   std::uint32_t max_path_edges = 1 << 18, max_paths = 1024;
   // Behaviour.
   double search_radius_m = 12;           // r of the breadth-first search
@@ -66,6 +73,7 @@ struct AttemptSlot {
   bool ran = false, agrees = false;
   bool available = false;       // the node's landmarks could be read (false: not cached; no observation)
   std::uint32_t landmarks = 0;  // how many it has (what the attempt cost)
+  std::uint32_t patches = 0;    // detectors run (ditto)
 };
 
 struct LocaliserOutput {
@@ -101,6 +109,9 @@ class Localiser {
   // Returns the number of ranked candidates available for attempts.
   int begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov, const LiveFeature* live,
                   int n_live, std::uint64_t frame_index);
+  // This frame's live left ACF image for the patch cue (empty: no patches). Set before the attempts;
+  // the caller keeps the buffer alive until end_frame.
+  void set_live_acf(const AcfView& acf) { acf_ = acf; }
   void attempt(int rank, int worker);
   LocaliserOutput end_frame(int attempts_run);
   const AttemptSlot& slot(int rank) const { return slots_[std::size_t(rank)]; }
@@ -138,6 +149,7 @@ class Localiser {
   double open_loop_m_ = 0;
   bool fixed_since_seed_ = false;  // a localisation since seed(): check (iv) has a reference
   const LiveFeature* live_ = nullptr;
+  AcfView acf_;
   int n_live_ = 0, n_ranked_ = 0;
   std::uint64_t frame_ = 0;
 };

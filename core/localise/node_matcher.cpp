@@ -19,12 +19,14 @@ const char* match_status_name(MatchStatus s) {
   return "unknown";
 }
 
-NodeMatcher::NodeMatcher(const MonoCamera& camera, int width, int height, int max_live, int max_landmarks)
+NodeMatcher::NodeMatcher(const MonoCamera& camera, int width, int height, int max_live, int max_landmarks,
+                         int max_patches)
     : cam_(camera),
       width_(width),
       height_(height),
       grid_w_((width + 31) / 32),
       grid_h_((height + 31) / 32),
+      max_patches_(std::max(0, max_patches)),
       cell_start_(std::size_t(kPointCueCount * grid_w_ * grid_h_ + 1)),
       cell_fill_(std::size_t(kPointCueCount * grid_w_ * grid_h_)),
       cell_items_(std::size_t(max_live)),
@@ -32,9 +34,9 @@ NodeMatcher::NodeMatcher(const MonoCamera& camera, int width, int height, int ma
       best_dist_for_live_(std::size_t(max_live)),
       lm_best_(std::size_t(max_landmarks)),
       lm_dist_(std::size_t(max_landmarks)),
-      assoc_(std::size_t(max_landmarks)),
-      mask_(std::size_t(max_landmarks)),
-      estimator_(max_landmarks) {
+      assoc_(std::size_t(max_landmarks + max_patches_)),
+      mask_(std::size_t(max_landmarks + max_patches_)),
+      estimator_(max_landmarks + max_patches_) {
   cell_start_.resize(cell_start_.capacity());
   cell_fill_.resize(cell_fill_.capacity());
   cell_items_.resize(cell_items_.capacity());
@@ -114,6 +116,62 @@ void NodeMatcher::match_global(const LiveFeature* live, int n, const MapLandmark
   }
 }
 
+int NodeMatcher::detect_patches(const PatchInput& in, const Eigen::Isometry3d& prior, const NodeMatchConfig& cfg) {
+  if (in.acf.empty() || !in.bank || in.count <= 0) return 0;
+  const PatchMatchConfig& pc = cfg.patch;
+  const Eigen::Matrix3d R_cv = cam_.T_camera_vehicle.linear();
+  const Eigen::Isometry3d T_cam_node = cam_.T_camera_vehicle * prior;
+  int added = 0;
+  for (int k = 0; k < in.count && added < max_patches_; ++k) {
+    const PatchLandmark& lm = in.bank[k];
+    const Eigen::Vector4d Xp = lm.X.cast<double>();
+    Eigen::Vector4d X;  // in the node's frame
+    X.head<3>() = in.T_node_place.linear() * Xp.head<3>() + in.T_node_place.translation() * Xp.w();
+    X.w() = Xp.w();
+    const Eigen::Vector3d p = T_cam_node.linear() * X.head<3>() + T_cam_node.translation() * X.w();
+    if (X.w() != 0 && p.norm() > cfg.max_range_m * std::fabs(X.w())) continue;
+    Eigen::Vector2d uv;
+    if (!project_to_image(cam_, p, uv)) continue;
+    // The window: the prior's uncertainty through the projection (perturbation of the live frame:
+    // d p_live = dt + dr x p_live).
+    int radius = pc.min_window_cells;
+    if (in.prior_covariance) {
+      const Eigen::Vector3d p_live = prior.linear() * X.head<3>() + prior.translation() * X.w();
+      Eigen::Matrix<double, 3, 6> Jl;
+      Jl.leftCols<3>() = Eigen::Matrix3d::Identity() * X.w();
+      Jl.rightCols<3>() << 0, p_live.z(), -p_live.y(), -p_live.z(), 0, p_live.x(), p_live.y(), -p_live.x(), 0;
+      const double iz = 1.0 / p.z();
+      Eigen::Matrix<double, 2, 3> Jp;
+      Jp << cam_.fx * iz, 0, -cam_.fx * p.x() * iz * iz, 0, cam_.fy * iz, -cam_.fy * p.y() * iz * iz;
+      const Eigen::Matrix<double, 2, 6> J = Jp * R_cv * Jl;
+      const Eigen::Matrix2d S = J * (*in.prior_covariance) * J.transpose();
+      const double a = S(0, 0), b = S(0, 1), c = S(1, 1);
+      const double big = 0.5 * (a + c) + std::sqrt(std::max(0.0, 0.25 * (a - c) * (a - c) + b * b));
+      const double sigma_px = std::sqrt(std::max(0.0, big));
+      if (std::isfinite(sigma_px))
+        radius = std::clamp(int(std::ceil(pc.window_sigmas * sigma_px / kAcfCell)), pc.min_window_cells,
+                            pc.max_window_cells);
+      else
+        radius = pc.max_window_cells;
+    }
+    const PatchDetector& d = lm.detector;
+    const int pcx = int(std::lround((uv.x() + 0.5) / kAcfCell - d.cells_w / 2.0));
+    const int pcy = int(std::lround((uv.y() + 0.5) / kAcfCell - d.cells_h / 2.0));
+    if (pcx + radius < 0 || pcy + radius < 0 || pcx - radius + d.cells_w > in.acf.cells_w ||
+        pcy - radius + d.cells_h > in.acf.cells_h)
+      continue;
+    const PatchHit hit = detect_patch(in.acf, d, pcx - radius, pcy - radius, pcx + radius, pcy + radius);
+    if (!hit.found || hit.score < pc.threshold) continue;
+    Association a;
+    a.uv = Eigen::Vector2d(hit.u, hit.v);
+    a.X = X;
+    a.type = FeatureType::Patch;
+    assoc_.push_back(a);
+    ++added;
+  }
+  return added;
+}
+
 int NodeMatcher::build_associations(const LiveFeature* live, int n, const MapLandmark* lms, int m) {
   for (int i = 0; i < n; ++i) best_for_live_[std::size_t(i)] = -1, best_dist_for_live_[std::size_t(i)] = 1 << 30;
   for (int k = 0; k < m; ++k) {  // ties go to the lower landmark index: deterministic
@@ -121,7 +179,6 @@ int NodeMatcher::build_associations(const LiveFeature* live, int n, const MapLan
     if (i >= 0 && lm_dist_[std::size_t(k)] < best_dist_for_live_[std::size_t(i)])
       best_for_live_[std::size_t(i)] = k, best_dist_for_live_[std::size_t(i)] = lm_dist_[std::size_t(k)];
   }
-  assoc_.clear();
   for (int k = 0; k < m; ++k) {
     const int i = lm_best_[std::size_t(k)];
     if (i < 0 || best_for_live_[std::size_t(i)] != k) continue;
@@ -135,10 +192,13 @@ int NodeMatcher::build_associations(const LiveFeature* live, int n, const MapLan
 }
 
 NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandmark* lms, int n_lm,
-                             const Eigen::Isometry3d* prior, const NodeMatchConfig& cfg, std::uint64_t seed) {
+                             const Eigen::Isometry3d* prior, const NodeMatchConfig& cfg, std::uint64_t seed,
+                             const PatchInput* patches) {
   NodeMatch out;
   n_live = std::min(n_live, int(cell_items_.size()));
-  n_lm = std::min(n_lm, int(assoc_.capacity()));
+  n_lm = std::min(n_lm, int(lm_best_.size()));
+  assoc_.clear();
+  const int n_patch = prior && patches ? detect_patches(*patches, *prior, cfg) : 0;
   if (prior) {
     index_live(live, n_live);
     match_windowed(live, lms, n_lm, *prior, cfg);
@@ -149,7 +209,13 @@ NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandm
   out.associations = n;
   if (n < std::max(cfg.ransac.min_inliers, cfg.solver.min_associations)) return out;
   bool ok = false;
-  const PoseSolution s = estimator_.estimate(assoc_.data(), n, cam_, cfg.ransac, cfg.solver, seed, mask_.data(), ok);
+  RansacConfig ransac = cfg.ransac;
+  for (int t = 0; t < kFeatureTypeCount; ++t) ransac.tolerance_scale[t] = cfg.solver.tolerance_scale[t];
+  if (n_patch >= cfg.patch.sample_first && n_patch < n) {  // patches first in assoc_
+    ransac.sample_prefix = n_patch;
+    ransac.prefix_iterations = ransac.max_iterations / 2;
+  }
+  const PoseSolution s = estimator_.estimate(assoc_.data(), n, cam_, ransac, cfg.solver, seed, mask_.data(), ok);
   out.T_live_node = s.T_live_ref;
   out.covariance = s.covariance;
   out.inliers = s.inliers;

@@ -12,6 +12,7 @@
 #include "core/geometry/robust_pose.h"
 #include "core/features/descriptor_distance.h"
 #include "core/localise/map_landmark.h"
+#include "core/patch/patch_detector.h"
 
 namespace dub4 {
 
@@ -29,6 +30,28 @@ struct CueMatchConfig {
   float ratio = 0.85f;  // best < ratio * second best
 };
 
+// The patch cue (thesis §6.3, §7.3.4): each of the place's detectors searches the live ACF image in a
+// window around its landmark's projection through the prior, as large as the prior's uncertainty
+// makes that projection; its best score above `threshold` is one association.
+struct PatchMatchConfig {
+  float threshold = -0.5f;    // a low score (< 0, as the thesis): the pose solve rejects what is wrong
+  float window_sigmas = 3;    // window radius: this many 1-sigma of the projected prior, in cells
+  int min_window_cells = 2, max_window_cells = 8;  // the largest is the miner's aliasing window
+  // With at least this many patch associations RANSAC draws its first half of samples from them alone
+  // (fig. 7.10: the patches' few outliers give a coarse pose that selects the point inliers).
+  int sample_first = 6;
+};
+
+// One attempt's patch input: the live left image's ACF, the bank of the node's place, and the place
+// frame's pose in the node's frame.
+struct PatchInput {
+  AcfView acf;
+  const PatchLandmark* bank = nullptr;
+  int count = 0;
+  Eigen::Isometry3d T_node_place = Eigen::Isometry3d::Identity();
+  const Eigen::Matrix<double, 6, 6>* prior_covariance = nullptr;  // of T_live_node (Delta coordinates); null: smallest window
+};
+
 struct NodeMatchConfig {
   float window_px = 40;      // around a landmark's predicted position, with a prior
   CueMatchConfig cue[kPointCueCount] = {{64, 0.85f}, {64, 0.85f}, {4000, 0.72f}, {4000, 0.72f}};
@@ -36,8 +59,9 @@ struct NodeMatchConfig {
   double max_inlier_rms_px = 1.5;  // failure check (ii)
   bool iteration_limit_fails = true;  // failure check (i): a solve stopped at max_iterations has not converged
   double max_range_m = 60;   // landmarks further than this from the live camera are not tried
-  RansacConfig ransac{2.0, 0.999, 200, 12};
+  RansacConfig ransac{2.0, 0.999, 200, 12};  // tolerance_scale: match() takes the solver's
   SolverConfig solver;
+  PatchMatchConfig patch;
 };
 
 enum class MatchStatus : std::uint8_t { Ok, TooFewAssociations, RansacFailed, NotConverged, HighRms, TooFewInliers };
@@ -55,12 +79,16 @@ struct NodeMatch {
 
 class NodeMatcher {
  public:
-  NodeMatcher(const MonoCamera& camera, int image_width, int image_height, int max_live, int max_landmarks);
+  // max_patches: the most patch detectors one attempt may run (0: no patch cue).
+  NodeMatcher(const MonoCamera& camera, int image_width, int image_height, int max_live, int max_landmarks,
+              int max_patches = 0);
 
   // prior: T_live_node guess (nullptr: none). seed: the RANSAC stream (per frame and candidate, so
-  // the result does not depend on which worker ran it).
+  // the result does not depend on which worker ran it). patches (nullable): the patch cue, used only
+  // with a prior (detectors search near their predicted position only).
   NodeMatch match(const LiveFeature* live, int n_live, const MapLandmark* landmarks, int n_landmarks,
-                  const Eigen::Isometry3d* prior, const NodeMatchConfig& cfg, std::uint64_t seed);
+                  const Eigen::Isometry3d* prior, const NodeMatchConfig& cfg, std::uint64_t seed,
+                  const PatchInput* patches = nullptr);
 
  private:
   void index_live(const LiveFeature* live, int n);
@@ -70,9 +98,11 @@ class NodeMatcher {
   void match_global(const LiveFeature* live, int n, const MapLandmark* lms, int m, const NodeMatchConfig& cfg);
   // Keeps mutual best pairs and builds the associations.
   int build_associations(const LiveFeature* live, int n, const MapLandmark* lms, int m);
+  // Appends the patch associations (before any point's); returns how many.
+  int detect_patches(const PatchInput& in, const Eigen::Isometry3d& prior, const NodeMatchConfig& cfg);
 
   MonoCamera cam_;
-  int width_, height_, cell_ = 32, grid_w_, grid_h_;
+  int width_, height_, cell_ = 32, grid_w_, grid_h_, max_patches_;
   // Live features bucketed by cue, then by cell: cue t's cell c is cell_start_[t * cells + c].
   BoundedVector<int> cell_start_, cell_fill_, cell_items_;
   BoundedVector<int> best_for_live_, best_dist_for_live_;  // mutual check: the landmark each live feature took

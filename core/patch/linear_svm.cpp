@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <opencv2/core/hal/intrin.hpp>
+
 #include "core/common/splitmix64.h"
 
 namespace dub4 {
@@ -14,12 +16,46 @@ float LinearSvm::score(const float* x) const {
   return float(s);
 }
 
+namespace {
+
+// sum a[j] * b[j], in float with universal intrinsics (a fixed summation order: deterministic).
+float dot(const float* a, const float* b, std::size_t n) {
+  std::size_t j = 0;
+  float s = 0;
+#if CV_SIMD
+  constexpr std::size_t L = std::size_t(cv::v_float32::nlanes);
+  cv::v_float32 acc0 = cv::vx_setzero_f32(), acc1 = cv::vx_setzero_f32();
+  for (; j + 2 * L <= n; j += 2 * L) {
+    acc0 = cv::v_fma(cv::vx_load(a + j), cv::vx_load(b + j), acc0);
+    acc1 = cv::v_fma(cv::vx_load(a + j + L), cv::vx_load(b + j + L), acc1);
+  }
+  s = cv::v_reduce_sum(acc0 + acc1);
+#endif
+  for (; j < n; ++j) s += a[j] * b[j];
+  return s;
+}
+
+// w += step * x.
+void axpy(float step, const float* x, float* w, std::size_t n) {
+  std::size_t j = 0;
+#if CV_SIMD
+  constexpr std::size_t L = std::size_t(cv::v_float32::nlanes);
+  const cv::v_float32 k = cv::vx_setall_f32(step);
+  for (; j + L <= n; j += L) cv::v_store(w + j, cv::v_fma(k, cv::vx_load(x + j), cv::vx_load(w + j)));
+#endif
+  for (; j < n; ++j) w[j] += step * x[j];
+}
+
+}  // namespace
+
 // Dual coordinate descent for the L2-regularised, L2-loss (squared hinge) SVM (Hsieh et al. 2008,
-// algorithm 1; LIBLINEAR's solver 1 without shrinking):
+// algorithm 1 with the shrinking of their section 3.2, as LIBLINEAR's solver 1 does):
 //   min_alpha  1/2 alpha^T (Q + D) alpha - e^T alpha,  alpha >= 0,
 //   Q_ij = y_i y_j x_i . x_j,  D_ii = 1 / (2 C_i),
 // with w = sum_i alpha_i y_i x_i kept up to date. x_i carries the constant bias feature as its last
-// component, so the bias is regularised like any weight (as in LIBLINEAR with -B).
+// component, so the bias is regularised like any weight (as in LIBLINEAR with -B). A sample at
+// alpha = 0 whose gradient exceeds the last epoch's largest projected gradient is set aside (shrunk);
+// when the active set has converged, every sample is checked once more before stopping.
 LinearSvm train_linear_svm(const float* x, const std::int8_t* y, int n, int dim, const SvmConfig& cfg) {
   LinearSvm out;
   if (x == nullptr || y == nullptr || n <= 0 || dim <= 0) return out;
@@ -33,51 +69,66 @@ LinearSvm train_linear_svm(const float* x, const std::int8_t* y, int n, int dim,
 
   const double c_neg = cfg.C;
   const double c_pos = cfg.C * (cfg.positive_weight > 0 ? cfg.positive_weight : double(n_neg) / n_pos);
-  const double bf = cfg.bias_feature;
+  const float bf = float(cfg.bias_feature);
   const std::size_t d = std::size_t(dim);
 
   const std::size_t nn = std::size_t(n);
-  std::vector<double> w(d + 1, 0.0), alpha(nn, 0.0), qd(nn, 0.0);
-  std::vector<int> order(nn, 0);
-  std::iota(order.begin(), order.end(), 0);
+  std::vector<float> w(d, 0.f);
+  float wb = 0;  // the bias feature's weight
+  std::vector<double> alpha(nn, 0.0), qd(nn, 0.0);
+  std::vector<int> active(nn, 0);
+  std::iota(active.begin(), active.end(), 0);
   for (int i = 0; i < n; ++i) {
     const float* xi = x + std::size_t(i) * d;
-    double q = bf * bf;
-    for (std::size_t j = 0; j < d; ++j) q += double(xi[j]) * double(xi[j]);
-    qd[std::size_t(i)] = q + 0.5 / (y[i] > 0 ? c_pos : c_neg);
+    qd[std::size_t(i)] = double(dot(xi, xi, d)) + double(bf) * bf + 0.5 / (y[i] > 0 ? c_pos : c_neg);
   }
 
   SplitMix64 rng(cfg.seed);
   int epoch = 0;
+  std::size_t n_active = nn;
+  double pg_max_old = HUGE_VAL;
   while (epoch < std::max(cfg.max_epochs, 1)) {
     ++epoch;
-    for (int i = 0; i < n - 1; ++i) std::swap(order[std::size_t(i)], order[std::size_t(i + rng.below(n - i))]);
+    for (std::size_t i = 0; i + 1 < n_active; ++i)
+      std::swap(active[i], active[i + std::size_t(rng.below(int(n_active - i)))]);
     double pg_max = -HUGE_VAL, pg_min = HUGE_VAL;
-    for (int s = 0; s < n; ++s) {
-      const std::size_t i = std::size_t(order[std::size_t(s)]);
+    for (std::size_t s = 0; s < n_active; ++s) {
+      const std::size_t i = std::size_t(active[s]);
       const float* xi = x + i * d;
       const double yi = y[i] > 0 ? 1.0 : -1.0;
       const double dii = 0.5 / (yi > 0 ? c_pos : c_neg);
-      double wx = w[d] * bf;
-      for (std::size_t j = 0; j < d; ++j) wx += w[j] * double(xi[j]);
+      const double wx = double(dot(w.data(), xi, d)) + double(wb) * bf;
       const double g = yi * wx - 1.0 + dii * alpha[i];
-      const double pg = alpha[i] == 0.0 ? std::min(g, 0.0) : g;  // no upper bound for the L2 loss
+      double pg = g;
+      if (alpha[i] == 0.0) {
+        if (g > pg_max_old) {  // shrink: it stays at 0 for now
+          std::swap(active[s], active[--n_active]);
+          --s;
+          continue;
+        }
+        pg = std::min(g, 0.0);
+      }
       pg_max = std::max(pg_max, pg);
       pg_min = std::min(pg_min, pg);
       if (std::fabs(pg) > 1e-12) {
         const double a_old = alpha[i];
         alpha[i] = std::max(a_old - g / qd[i], 0.0);
-        const double step = (alpha[i] - a_old) * yi;
-        for (std::size_t j = 0; j < d; ++j) w[j] += step * double(xi[j]);
-        w[d] += step * bf;
+        const float step = float((alpha[i] - a_old) * yi);
+        axpy(step, xi, w.data(), d);
+        wb += step * bf;
       }
     }
-    if (pg_max - pg_min < cfg.tolerance) break;
+    if (pg_max - pg_min < cfg.tolerance) {
+      if (n_active == nn) break;
+      n_active = nn;  // converged on the active set: check every sample once more
+      pg_max_old = HUGE_VAL;
+      continue;
+    }
+    pg_max_old = pg_max > 0 ? pg_max : HUGE_VAL;
   }
 
-  out.w.resize(d);
-  for (std::size_t j = 0; j < d; ++j) out.w[j] = float(w[j]);
-  out.bias = float(w[d] * bf);
+  out.w = std::move(w);
+  out.bias = wb * bf;
   out.epochs = epoch;
   return out;
 }

@@ -25,6 +25,8 @@ struct CostModel {
   // Extracting the point cues other than VO's own BRIEF-gray (PointCues): per cue, and per feature kept.
   double cue_us = 1500, cue_per_feature_us = 3;
   double attempt_us = 0, attempt_per_live_us = 0.4, attempt_per_landmark_us = 0.75;
+  // The patch cue: the live frame's ACF channels, and each detector an attempt runs in its window.
+  double acf_us = 2500, attempt_per_patch_us = 15;
 };
 
 class FrameClock {
@@ -41,16 +43,19 @@ class FrameClock {
   // The deadline for the localisation rounds of a frame that came in at t_in (wall) and whose VO saw
   // vo_features features, after `cues` more point cues gave cue_features features (virtual: VO and the
   // cues are charged their modelled cost first).
-  Deadline localisation(Clock::time_point t_in, int vo_features, int cues = 0, int cue_features = 0) const {
+  // acf: the patch cue's channels were computed too.
+  Deadline localisation(Clock::time_point t_in, int vo_features, int cues = 0, int cue_features = 0, bool acf = false) const {
     if (!virtual_) return Deadline(t_in + std::chrono::duration_cast<Clock::duration>(usable()));
     const Micros vo = cost(model_.vo_us + model_.vo_per_feature_us * std::max(0, vo_features) +
-                           model_.cue_us * std::max(0, cues) + model_.cue_per_feature_us * std::max(0, cue_features));
+                           model_.cue_us * std::max(0, cues) + model_.cue_per_feature_us * std::max(0, cue_features) +
+                           (acf ? model_.acf_us : 0.0));
     return Deadline::virtual_budget(std::max(Micros{0}, usable() - vo));
   }
   // What one attempt is charged on the virtual clock (the wall clock times attempts instead).
-  Micros attempt_cost(int n_live, int n_landmarks) const {
+  Micros attempt_cost(int n_live, int n_landmarks, int n_patches = 0) const {
     return cost(model_.attempt_us + model_.attempt_per_live_us * std::max(0, n_live) +
-                model_.attempt_per_landmark_us * std::max(0, n_landmarks));
+                model_.attempt_per_landmark_us * std::max(0, n_landmarks) +
+                model_.attempt_per_patch_us * std::max(0, n_patches));
   }
 
  private:

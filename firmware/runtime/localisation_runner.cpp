@@ -10,7 +10,8 @@ Micros LocalisationRunner::run_attempt(int rank, int worker, void* ctx) noexcept
   auto* self = static_cast<LocalisationRunner*>(ctx);
   self->loc_.attempt(rank, worker);
   // Modelled from what the attempt matched, never timed: virtual rounds are the same on every run.
-  return self->clock_->attempt_cost(self->loc_.live_count(), int(self->loc_.slot(rank).landmarks));
+  return self->clock_->attempt_cost(self->loc_.live_count(), int(self->loc_.slot(rank).landmarks),
+                                    int(self->loc_.slot(rank).patches));
 }
 
 // Stop after a round that already localised: later rounds hold worse-ranked candidates (fig. 5.2).
