@@ -32,7 +32,7 @@ struct Options {
   std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
   std::string map, out, calib;
   bool json = false;
-  bool cues[dub4::kPointCueCount] = {true, true, true, true};
+  bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
 };
 
 cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, int max) {
@@ -91,7 +91,7 @@ cli::Command merge_command(Options& o) {
                      o, "JOURNAL", 1, 1);
 }
 
-int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kPointCueCount]) {
+int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kFeatureTypeCount]) {
   dub4::mapstore::MapDb db;
   if (auto r = db.open(map_path, true); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
@@ -100,6 +100,7 @@ int build(const std::vector<std::string>& logs, const std::string& map_path, con
   const dub4::host::PngDecoder png;
   dub4::host::BuildConfig config;  // the pod's defaults (VoConfig{}, PointCueConfig{}), with --cues
   std::copy(cues, cues + dub4::kPointCueCount, config.cues.enabled);
+  config.patches = cues[int(dub4::FeatureType::Patch)];
   for (const std::string& dir : logs) {
     dub4::host::BuildSummary sum;
     if (auto r = dub4::host::build_experience_with_progress(db, dir, &png, sum, config); !r) {
@@ -108,6 +109,13 @@ int build(const std::vector<std::string>& logs, const std::string& map_path, con
     }
     std::printf("%s: experience %lld, %d nodes, %d loop closures (%d match attempts, %d whole-map sweeps)\n",
                 dir.c_str(), (long long)sum.experience, sum.nodes, sum.closures, sum.match_attempts, sum.global_sweeps);
+    if (config.patches) {
+      const auto& p = sum.patches;
+      std::printf("%s: %d patch detectors at %d places, in %.1f s (mining %.2f s CPU per place); seeds %d, stereo %d, "
+                  "consistent %d, retrained %d, unaliased %d\n",
+                  dir.c_str(), p.detectors, p.places, p.seconds, p.places ? p.mine_seconds / p.places : 0.0, p.stats.seeds,
+                  p.stats.stereo, p.stats.consistent, p.stats.retrained, p.stats.unaliased);
+    }
   }
   return 0;
 }

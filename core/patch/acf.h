@@ -22,7 +22,7 @@ constexpr int kAcfCell = 4;  // pixels per cell side
 struct AcfConfig {
   int smooth_radius = 5;        // of the box S(M) that normalises the gradient magnitude
   float norm_eps = 0.005f;      // M / (S(M) + eps), with M in [0, 1] units of intensity
-  float magnitude_gain = 1.0f;  // channel value = gain * 255 * normalised magnitude, clamped
+  float magnitude_gain = 0.4f;  // channel value = gain * 255 * normalised magnitude, clamped (1: an eighth of real frames saturate)
 };
 
 // A read-only view of one frame's channels (caller-owned buffer).

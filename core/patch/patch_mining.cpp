@@ -285,13 +285,19 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
       rows.add(f0.left, s.cx, s.cy, w, h, +1);
       for (const AcfView& v : variants) rows.add(v, s.cx, s.cy, w, h, +1);
       const int positives = rows.n();
-      for (int k = 0; k < pool_place.n(); ++k)
+      // The seed needs only to be good enough to be found again nearby: a share of the pool.
+      const int seed_half = std::max(1, cfg_.seed_negatives / 2);
+      for (int k = 0; k < std::min(seed_half, pool_place.n()); ++k)
         if (overlap(pool_windows[std::size_t(k)], s) < 0.1f) {
           rows.x.insert(rows.x.end(), pool_place.x.begin() + std::ptrdiff_t(k) * dim,
                         pool_place.x.begin() + std::ptrdiff_t(k + 1) * dim);
           rows.y.push_back(-1);
         }
-      rows.append(pool_else);
+      for (int k = 0; k < std::min(seed_half, pool_else.n()); ++k) {
+        rows.x.insert(rows.x.end(), pool_else.x.begin() + std::ptrdiff_t(k) * dim,
+                      pool_else.x.begin() + std::ptrdiff_t(k + 1) * dim);
+        rows.y.push_back(-1);
+      }
       SvmConfig svm = cfg_.svm;
       svm.seed = seed ^ (std::uint64_t(s.cx) << 32) ^ (std::uint64_t(s.cy) << 16) ^ std::uint64_t(w);
       LinearSvm model = train_linear_svm(rows.x.data(), rows.y.data(), rows.n(), dim, svm);

@@ -31,10 +31,11 @@ struct PatchSize {
 };
 
 struct MiningConfig {
-  PatchSize sizes[2] = {{16, 16, 80}, {8, 32, 40}};
+  PatchSize sizes[2] = {{16, 16, 130}, {8, 32, 70}};
   int candidate_stride = 2;        // cells between candidate windows
   float max_overlap = 0.25f;       // seeds of one size overlap less than this (intersection over union)
   int negatives = 160;             // random windows per size: half from the place's image, half elsewhere
+  int seed_negatives = 64;         // of which the seed detectors train on this many (the retraining on all)
   float darker = 0.35f, lighter = 1.7f;  // synthetic variants: intensity scale
   int blur_radius = 2;             // box blur of the blurred variant
   int shift_px = 2;                // the shifted variant moves the image this far right and down

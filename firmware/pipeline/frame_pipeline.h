@@ -13,6 +13,7 @@
 #include "core/camera/stereo_calib.h"
 #include "core/localise/localiser.h"
 #include "core/localise/point_cues.h"
+#include "core/patch/acf.h"
 #include "core/vo/visual_odometry.h"
 #include "firmware/runtime/frame_clock.h"
 #include "firmware/runtime/localisation_runner.h"
@@ -20,11 +21,20 @@
 
 namespace dub4::pipeline {
 
+// The patch cue (thesis ch. 6): the live left image's ACF channels, for the detectors of the places in
+// the map. Computed only when the map has patches; matched as LocaliserConfig::match.patch says.
+struct PatchCueConfig {
+  bool enabled = true;
+  AcfConfig acf;
+};
+
 struct PipelineConfig {
   VoConfig vo;
   PointCueConfig cues;     // which point cues the localiser matches (BRIEF-gray is VO's own)
+  PatchCueConfig patches;
   int camera_channels = 3;  // 1: a monochrome camera, the invariant cues are off
-  // Extract the invariant cues on a thread of their own while VO runs (same output, less latency).
+  // Extract the invariant cues (and the ACF channels) on a thread of their own while VO runs (same
+  // output, less latency).
   bool cue_thread = true;
   LocaliserConfig localiser;
   mapstore::BundleCapacity bundle;  // as the pod configuration (firmware/config/pod.yml) defaults it
@@ -70,6 +80,10 @@ class FramePipeline {
   // This frame's features of every cue, with their stereo landmarks (what a map node would keep).
   CueFrameView features() const { return cues_.view(); }
   const PointCues& cues() const { return cues_; }
+  // The patch cue runs: enabled, and the map has patches.
+  bool patches_active() const { return patches_on_; }
+  // What the constructor allocates for the patch cue (the pod's memory budget).
+  static std::uint64_t patch_buffer_bytes(const StereoCalib& calib, const PatchCueConfig& cfg);
   mapstore::MapBundle& bundle() { return bundle_; }
   Localiser& localiser() { return *loc_; }
   const mapstore::BundleStatus& last_map_problem() const { return map_problem_; }
@@ -79,6 +93,7 @@ class FramePipeline {
   static LocaliserConfig fitted(LocaliserConfig c, const runtime::PoolConfig& pool, std::uint32_t max_nodes);
 
   void cue_thread_main();
+  void compute_acf(ConstImageU8 left);  // this frame's ACF view when the patch cue runs, else empty
 
   PipelineConfig cfg_;
   StereoCalib calib_;
@@ -90,6 +105,11 @@ class FramePipeline {
   std::binary_semaphore go_{0}, done_{0};
   std::atomic<bool> quit_{false};
   ConstImageU8 job_left_, job_right_;
+  bool invariant_on_thread_ = false;
+  std::unique_ptr<AcfExtractor> acf_;  // when the patch cue is enabled
+  std::vector<std::uint8_t> acf_buf_;
+  AcfView acf_view_;
+  bool patches_on_ = false;
   mapstore::MapBundle bundle_;
   std::unique_ptr<BundleLandmarks> source_;
   std::unique_ptr<Localiser> loc_;

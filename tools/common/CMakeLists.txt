@@ -4,6 +4,7 @@ add_library(dub4_host
   euroc_import.cpp
   odometry_error.cpp
   map_builder.cpp
+  patch_stage.cpp
   closure_error.cpp
   build_with_progress.cpp
   cue_list.cpp

@@ -69,14 +69,19 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
   Eigen::Isometry3d T_node_k = Eigen::Isometry3d::Identity();  // live frame in the last node's frame
   Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
   std::vector<mapstore::NewNode> nodes;
+  std::vector<Eigen::Isometry3d> T_exp_frame;  // every frame's pose along the experience (patch mining)
+  std::vector<StageNode> stage_nodes;
+  Eigen::Isometry3d T_exp_k = Eigen::Isometry3d::Identity();
   for (int i = 0; i < src.frame_count(); ++i) {
     const ImageU8 lv = make_view(l.data(), c.width, c.height, ch), rv = make_view(r.data(), c.width, c.height, ch);
     if (auto st = src.read_frame(i, lv, rv); !st) return fail(mapstore::Result::error(st.message));
     const VoResult v = vo.process(as_const(lv), as_const(rv), std::uint64_t(i));
     if (v.status == VoStatus::Ok) {
       T_node_k = T_node_k * v.T_k_km1.inverse();
+      T_exp_k = T_exp_k * v.T_k_km1.inverse();
       cov += v.covariance;  // first-order: per-frame uncertainties add along the chain
     }
+    T_exp_frame.push_back(T_exp_k);
     if (progress && (i % 16 == 0 || i + 1 == src.frame_count())) progress("odometry", i + 1, src.frame_count());
     if (!v.new_node) continue;
     mapstore::NewNode n;
@@ -89,10 +94,14 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
     }
     if (!res) return fail(res);
     n.T_prev_this = nodes.empty() ? Eigen::Isometry3d::Identity() : T_node_k;
+    stage_nodes.push_back({n.id, i, T_exp_k});
     nodes.push_back(std::move(n));
     T_node_k = Eigen::Isometry3d::Identity();
     cov.setZero();
   }
+  if (config.patches)
+    if (auto res = mine_patches(db, src, T_exp_frame, stage_nodes, config.patch, progress, sum.patches); !res)
+      return fail(res);
   std::vector<mapstore::Closure> closures;
   mapstore::ClosureStats stats;
   if (auto res = mapstore::find_closures(db, before, nodes, left_camera(c), c.width, c.height, mapstore::ClosureConfig{},

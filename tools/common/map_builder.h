@@ -10,6 +10,7 @@
 #include "core/localise/point_cues.h"
 #include "core/vo/visual_odometry.h"
 #include "mapstore/map_db.h"
+#include "tools/common/patch_stage.h"
 
 namespace dub4::host {
 
@@ -20,6 +21,7 @@ using Progress = std::function<void(const char* stage, int done, int total)>;
 struct BuildSummary {
   std::int64_t experience = 0;
   int nodes = 0, closures = 0, match_attempts = 0, global_sweeps = 0;
+  PatchStageSummary patches;  // when mined
 };
 
 std::string hex64(std::uint64_t v);
@@ -36,6 +38,8 @@ std::vector<MapLandmark> frame_landmarks(const CueFrameView& frame);
 struct BuildConfig {
   VoConfig vo;
   PointCueConfig cues;
+  bool patches = false;  // mine patch landmarks (the `patch` cue)
+  PatchStageConfig patch;
 };
 
 // Appends `log_dir` as one experience. On any error nothing of it is written.

@@ -48,7 +48,7 @@ struct Options {
   std::uint32_t start_node = 0;
   std::uint64_t reference_experience = 0;
   bool unbounded = false;
-  bool cues[dub4::kPointCueCount] = {true, true, true, true};
+  bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -167,6 +167,7 @@ std::string describe(const dub4::mapstore::MapDb& db) {
 dub4::host::BuildConfig build_config(const Options& o) {
   dub4::host::BuildConfig b;
   std::copy(o.cues, o.cues + dub4::kPointCueCount, b.cues.enabled);
+  b.patches = o.cues[int(dub4::FeatureType::Patch)];
   return b;
 }
 
@@ -191,6 +192,7 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
         s.experiences = o.experiences;
         s.record_paths = o.record_paths;
         std::copy(o.cues, o.cues + dub4::kPointCueCount, s.pod.pipeline.cues.enabled);
+        s.pod.pipeline.patches.enabled = o.cues[int(dub4::FeatureType::Patch)];
         dub4::eval::TraverseResult t;
         double new_metres = 0;
         dub4::host::ProgressReporter progress("localise " + log + " (" + dub4::ranking_policy_name(policy) +
@@ -240,6 +242,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
         s.policy = o.policies[0];
         s.unbounded = o.unbounded;
         std::copy(o.cues, o.cues + dub4::kPointCueCount, s.pod.pipeline.cues.enabled);
+        s.pod.pipeline.patches.enabled = o.cues[int(dub4::FeatureType::Patch)];
         dub4::eval::TraverseResult t;
         dub4::host::ProgressReporter progress("N-vs-N: map " + m.map_names[i] + ", live " + m.live_names[j], "frames");
         s.progress = [&progress](int done, int total) { progress.update(done, total); };

@@ -143,7 +143,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   res.nr = set.nr;
   AccuracyScorer scorer(reference);
   OpenLoopStretches open_loop;
-  long long inliers_by_cue[kPointCueCount] = {};  // summed over the localised frames
+  long long inliers_by_cue[kFeatureTypeCount] = {};  // summed over the localised frames
   constexpr int kMatchStatusCount = int(MatchStatus::TooFewInliers) + 1;
   int failures[kMatchStatusCount] = {};
   std::vector<double> latency;
@@ -172,7 +172,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     open_loop.frame(step, out.localised);
     res.localised_frames += out.localised;
     if (out.localised)
-      for (int t = 0; t < kPointCueCount; ++t) inliers_by_cue[t] += out.inliers_by_type[t];
+      for (int t = 0; t < kFeatureTypeCount; ++t) inliers_by_cue[t] += out.inliers_by_type[t];
     else if (out.attempts - out.unavailable > 0)
       ++failures[std::min(int(out.best_failure), kMatchStatusCount - 1)];
     res.attempts += out.attempts;
@@ -186,8 +186,8 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   res.frames = src.frame_count();
   for (int s = 0; s < kMatchStatusCount; ++s)
     if (failures[s]) res.failures.emplace_back(match_status_name(MatchStatus(s)), failures[s]);
-  for (int t = 0; t < kPointCueCount; ++t)
-    if (pipe.cues().active(FeatureType(t))) {
+  for (int t = 0; t < kFeatureTypeCount; ++t)
+    if (t < kPointCueCount ? pipe.cues().active(FeatureType(t)) : pipe.patches_active()) {
       res.cues.push_back(feature_type_name(FeatureType(t)));
       res.mean_inliers_by_cue.push_back(res.localised_frames ? double(inliers_by_cue[t]) / res.localised_frames : 0.0);
     }
