@@ -1,12 +1,16 @@
 #pragma once
 // The pod's compressed experience map (docs/MAP_BUNDLE.md): only what localisation needs, little-endian,
 // with a checksummed header, a node table, the graph in the very layout core searches (GraphEdge), path
-// memory, and one quantised, checksummed record per node. Shared by the host writer and the pod loader.
+// memory, and one quantised, checksummed record per node (its point landmarks, its reference to a place,
+// and a place's patch detectors). Shared by the host writer and the pod loader.
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 
 #include "core/graph/graph_view.h"
 #include "core/localise/map_landmark.h"
+#include "core/patch/patch_detector.h"
+#include "mapstore/patch_blob.h"
 
 namespace dub4::mapstore::bundle {
 
@@ -14,9 +18,11 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the bundle is read in 
 
 constexpr char kMagic[8] = {'D', 'U', 'B', '4', 'M', 'A', 'P', '\x1a'};
 // 2: every point cue (node records carry SURF's 64-byte descriptors and five per-type counts).
-// Version 1 bundles (BRIEF-gray only) are refused: re-export them from the host map.
-constexpr std::uint16_t kFormatVersion = 2;
-constexpr std::uint32_t kMaxLandmarksPerNode = 65535;
+// 3: the patch detectors (every record ends with its place reference, a place's with its bank).
+// Older bundles (1: BRIEF-gray only; 2: no patch detectors) are refused: re-export them from the host map.
+constexpr std::uint16_t kFormatVersion = 3;
+constexpr std::uint32_t kMaxLandmarksPerNode = 65535;  // point landmarks and patch detectors together
+constexpr std::uint32_t kNoPlace = 0xFFFFFFFFu;
 
 struct Header {
   char magic[8];
@@ -37,10 +43,15 @@ struct Header {
   std::uint32_t graph_crc;
   std::uint32_t path_crc;
   std::uint64_t file_bytes;
-  std::uint32_t landmark_count;  // over all nodes
+  std::uint32_t landmark_count;      // point landmarks over all nodes
+  std::uint32_t max_node_patches;    // largest patch bank of a place: sizes the pod's bank slots
+  std::uint32_t patch_count;         // patch detectors over all places
+  std::uint32_t patch_place_count;   // nodes holding a patch bank
+  std::uint32_t reserved;            // 0
   std::uint32_t header_crc;  // CRC-32 of every byte before it
 };
-static_assert(sizeof(Header) == 104 && offsetof(Header, header_crc) == 100, "bundle header layout");
+static_assert(sizeof(Header) == 120 && offsetof(Header, header_crc) == 116 && offsetof(Header, max_node_patches) == 100,
+              "bundle header layout");
 
 struct NodeEntry {
   std::uint64_t record_offset;
@@ -57,25 +68,46 @@ struct PathEdge {
 };
 static_assert(sizeof(PathEdge) == 12, "bundle path edge layout");
 
+// A node's place (docs/MAP_BUNDLE.md): the node whose patch detectors an attempt on it uses, and the
+// rigid transform of that place's vehicle frame into this node's, 3x4 [R | t].
+struct PatchRef {
+  std::uint32_t place = kNoPlace;  // node index; kNoPlace: none
+  Eigen::Matrix<float, 3, 4> T_node_place = Eigen::Matrix<float, 3, 4>::Identity();
+};
+
 // Node record: u32 node | u16 count | u16 count_by_type[5] | f32 scale (metres per unit) |
-// u8 at_infinity[(count + 7) / 8] (bit k: landmark k has w = 0) | i16 xyz[count][3] | descriptors,
-// each stored_descriptor_bytes(type) long (32 for BRIEF, 64 for SURF). Landmarks are ordered by
+// u8 at_infinity[(n + 7) / 8] (bit k: point landmark k has w = 0) | i16 xyz[n][3] | descriptors,
+// each stored_descriptor_bytes(type) long (32 for BRIEF, 64 for SURF) | u32 place | f32 T_node_place[12]
+// (3x4 row-major) | count_by_type[patch] patch entries (patch_blob.h), only in a place's record.
+// count is the sum of the per-type counts; n = count - count_by_type[patch] point landmarks, ordered by
 // feature type. Finite points are stored as round(p / scale), scale the largest coordinate over 32767;
 // points at infinity as their unit direction times 32767.
 constexpr std::size_t kRecordFixedBytes = 20;
-// The exact size of a record with these per-type counts.
-std::size_t record_bytes(const std::uint16_t (&count_by_type)[kFeatureTypeCount]);
-// The largest record of `count` landmarks, whatever their types: sizes read buffers.
-constexpr std::size_t max_record_bytes(std::size_t count) {
-  return kRecordFixedBytes + (count + 7) / 8 + count * (6 + kMaxStoredDescriptorBytes);
+constexpr std::size_t kPatchRefBytes = 4 + 12 * 4;
+// The exact size of a record with these per-type counts, without its patch entries.
+std::size_t record_point_bytes(const std::uint16_t (&count_by_type)[kFeatureTypeCount]);
+// The largest record of `landmarks` point landmarks and `patches` patch detectors, whatever their
+// types and windows: sizes read buffers.
+constexpr std::size_t max_record_bytes(std::size_t landmarks, std::size_t patches) {
+  return kRecordFixedBytes + (landmarks + 7) / 8 + landmarks * (6 + kMaxStoredDescriptorBytes) + kPatchRefBytes +
+         patches * kMaxPatchEntryBytes;
 }
 
-// Encodes into out (at least max_record_bytes(n) long) and sets `bytes` to the record's size; false if
-// n is too large, a type is not a point cue, or a position is not finite.
+// Encodes into out (at least max_record_bytes(n, n_patches) long) and sets `bytes` to the record's
+// size; false if there are too many, a type is not a point cue, a position is not finite, the place
+// transform is not finite, or a patch landmark cannot be stored (patch_landmark_fault).
 // Landmarks must already be ordered by type.
-bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, std::uint8_t* out, std::size_t& bytes);
-// Decodes a record checked by the caller's CRC; false (with a reason) if its contents are inconsistent.
-bool decode_record(const std::uint8_t* rec, std::size_t bytes, std::uint32_t expected_node, MapLandmark* out,
-                   std::size_t capacity, std::size_t& n, const char*& why);
+bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, const PatchRef& ref,
+                   const PatchLandmark* patches, std::size_t n_patches, std::uint8_t* out, std::size_t& bytes);
+// Decodes a record checked by the caller's CRC: its point landmarks into out (capacity), its place
+// reference and how many patch detectors it holds (walking their entries' sizes, not decoding them);
+// false (with a reason) if its contents are inconsistent, the place is not a node of the bundle
+// (node_count), or its transform is not rigid.
+bool decode_record(const std::uint8_t* rec, std::size_t bytes, std::uint32_t expected_node, std::uint32_t node_count,
+                   MapLandmark* out, std::size_t capacity, std::size_t& n, PatchRef& ref, std::size_t& n_patches,
+                   const char*& why);
+// The patch detectors of a record decode_record accepted, into out (capacity); false with a reason.
+bool decode_record_patches(const std::uint8_t* rec, std::size_t bytes, PatchLandmark* out, std::size_t capacity,
+                           std::size_t& n_patches, const char*& why);
 
 }  // namespace dub4::mapstore::bundle

@@ -49,26 +49,40 @@ Result BundleWriter::open(const std::string& path, std::uint64_t revision, std::
   header_.experience_count = experience_count;
   table_.clear();
   table_.reserve(node_count);
+  place_of_.clear();
+  holds_patches_.clear();
   const bundle::Header placeholder{};
   return write(&placeholder, sizeof placeholder, nullptr);
 }
 
-Result BundleWriter::add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* lms, std::size_t n) {
+Result BundleWriter::add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* lms, std::size_t n,
+                              const bundle::PatchRef& place, const PatchLandmark* patches, std::size_t n_patches) {
   if (!f_) return Result::error(partial_ + ": bundle not open");
   if (table_.size() >= header_.node_count) return fail("more nodes than announced");
-  if (n > bundle::kMaxLandmarksPerNode) return fail("node " + std::to_string(table_.size()) + " has too many landmarks");
+  const std::uint32_t index = std::uint32_t(table_.size());
+  if (n + n_patches > bundle::kMaxLandmarksPerNode) return fail("node " + std::to_string(index) + " has too many landmarks");
+  if (place.place != bundle::kNoPlace && place.place >= header_.node_count)
+    return fail("node " + std::to_string(index) + " references place " + std::to_string(place.place) + ", outside the map");
+  for (std::size_t k = 0; k < n_patches; ++k)
+    if (const char* fault = patch_landmark_fault(patches[k]))
+      return fail("node " + std::to_string(index) + ": patch landmark " + std::to_string(k) + ": " + fault);
   sorted_.assign(lms, lms + n);
   std::stable_sort(sorted_.begin(), sorted_.end(), [](const MapLandmark& a, const MapLandmark& b) { return a.type < b.type; });
-  record_.resize(bundle::max_record_bytes(n));
-  const std::uint32_t index = std::uint32_t(table_.size());
+  record_.resize(bundle::max_record_bytes(n, n_patches));
   std::size_t bytes = 0;
-  if (!bundle::encode_record(index, sorted_.data(), n, record_.data(), bytes))
-    return fail("node " + std::to_string(index) + " has a landmark that is not finite or of an unknown type");
+  if (!bundle::encode_record(index, sorted_.data(), n, place, patches, n_patches, record_.data(), bytes))
+    return fail("node " + std::to_string(index) +
+                " has a landmark that is not finite or of an unknown type, or a place transform that is not finite");
   record_.resize(bytes);
   bundle::NodeEntry e{pos_, std::uint32_t(record_.size()), crc32(record_.data(), record_.size()), experience, sequence};
   table_.push_back(e);
+  place_of_.push_back(place.place);
+  holds_patches_.push_back(n_patches > 0);
   header_.max_node_landmarks = std::max(header_.max_node_landmarks, std::uint32_t(n));
   header_.landmark_count += std::uint32_t(n);
+  header_.max_node_patches = std::max(header_.max_node_patches, std::uint32_t(n_patches));
+  header_.patch_count += std::uint32_t(n_patches);
+  header_.patch_place_count += n_patches > 0;
   return write(record_.data(), record_.size(), nullptr);
 }
 
@@ -78,6 +92,10 @@ Result BundleWriter::finish(const std::vector<std::uint32_t>& offsets, const std
   if (table_.size() != header_.node_count || offsets.size() != header_.node_count + std::size_t(1) ||
       offsets.back() != edges.size())
     return fail("graph does not match the nodes written");
+  for (std::size_t i = 0; i < place_of_.size(); ++i)
+    if (place_of_[i] != bundle::kNoPlace && !holds_patches_[place_of_[i]])
+      return fail("node " + std::to_string(i) + " references place " + std::to_string(place_of_[i]) +
+                  ", which holds no patch detectors");
   const std::uint64_t pad = (8 - pos_ % 8) % 8, zero = 0;
   if (auto r = write(&zero, pad, nullptr); !r) return r;
   header_.node_table_offset = pos_;

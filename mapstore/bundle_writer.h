@@ -22,9 +22,16 @@ class BundleWriter {
 
   Result open(const std::string& path, std::uint64_t map_revision, std::uint64_t calib_hash,
               std::uint32_t experience_count, std::uint32_t node_count);
-  // Node `i` of the graph is the i-th call.
-  Result add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* landmarks, std::size_t n);
-  // offsets/edges: the graph over node indices (GraphArrays layout), edges in both directions.
+  // Node `i` of the graph is the i-th call: its point landmarks, its place (a node index, possibly
+  // one not written yet) and, for a place, its patch detectors.
+  Result add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* landmarks, std::size_t n,
+                  const bundle::PatchRef& place, const PatchLandmark* patches, std::size_t n_patches);
+  // A node without patch detectors or a place.
+  Result add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* landmarks, std::size_t n) {
+    return add_node(experience, sequence, landmarks, n, bundle::PatchRef{}, nullptr, 0);
+  }
+  // offsets/edges: the graph over node indices (GraphArrays layout), edges in both directions. Fails
+  // if a node's place holds no patch detectors.
   Result finish(const std::vector<std::uint32_t>& offsets, const std::vector<GraphEdge>& edges,
                 const std::vector<bundle::PathEdge>& paths);
   std::uint64_t bytes_written() const { return pos_; }
@@ -37,6 +44,8 @@ class BundleWriter {
   std::uint64_t pos_ = 0;
   bundle::Header header_{};
   std::vector<bundle::NodeEntry> table_;
+  std::vector<std::uint32_t> place_of_;       // per node written: its place, or kNoPlace
+  std::vector<std::uint8_t> holds_patches_;   // per node written: 1 for a place
   std::vector<MapLandmark> sorted_;
   std::vector<std::uint8_t> record_;
 };

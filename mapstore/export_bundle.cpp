@@ -38,13 +38,37 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
   BundleWriter w;
   if (auto r = w.open(out, rep.revision, rep.calib_hash, std::uint32_t(exps.size()), std::uint32_t(nodes.size())); !r)
     return r;
+  std::vector<std::int64_t> places;  // nodes holding a patch bank, by id
+  if (auto r = db.patch_places(places); !r) return r;
   std::vector<StoredLandmark> lms;
+  std::vector<PatchLandmark> bank;
   for (std::size_t i = 0; i < nodes.size(); ++i) {
-    if (auto r = db.landmarks(nodes[i].id, lms); !r) return r;
+    const std::int64_t id = nodes[i].id;
+    if (auto r = db.landmarks(id, lms); !r) return r;
     const long e = experience_index(nodes[i].experience);
-    if (e < 0) return Result::error("node " + std::to_string(nodes[i].id) + " has no experience");
-    if (auto r = w.add_node(std::uint32_t(e), std::uint32_t(nodes[i].sequence), lms.data(), lms.size()); !r) return r;
+    if (e < 0) return Result::error("node " + std::to_string(id) + " has no experience");
+    if (auto r = db.patch_bank(id, bank); !r) return r;
+    std::int64_t place_id = 0;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    bool referenced = false;
+    if (auto r = db.patch_ref(id, place_id, T, referenced); !r) return r;
+    if (!referenced && !bank.empty()) place_id = id, referenced = true;  // a place is its own place
+    bundle::PatchRef ref;
+    if (referenced) {
+      const long p = index_of(place_id);
+      if (p < 0 || !std::binary_search(places.begin(), places.end(), place_id))
+        return Result::error("node " + std::to_string(id) + " references place " + std::to_string(place_id) +
+                             ", which holds no patch bank");
+      ref.place = std::uint32_t(p);
+      ref.T_node_place = T.matrix().topRows<3>().cast<float>();
+    }
+    if (auto r = w.add_node(std::uint32_t(e), std::uint32_t(nodes[i].sequence), lms.data(), lms.size(), ref,
+                            bank.data(), bank.size());
+        !r)
+      return r;
     rep.landmarks += lms.size();
+    rep.patch_detectors += bank.size();
+    rep.patch_places += !bank.empty();
     if (progress && (i % 64 == 0 || i + 1 == nodes.size())) progress(std::uint32_t(i + 1), std::uint32_t(nodes.size()));
   }
   // Path ids become dense (0, 1, ... in id order): the pod's path memory indexes paths by id.

@@ -29,6 +29,36 @@ namespace {
 
 constexpr std::uint64_t kDropGraphPagesEvery = 256;  // prefetches
 
+// Cache indexes ({key, slot}, sorted by key) and slot choice, shared by the node and bank caches.
+template <class Index>
+std::size_t position_in(const Index& index, std::uint32_t key) {
+  const auto it = std::lower_bound(index.begin(), index.end(), key, [](const auto& e, std::uint32_t k) { return e.node < k; });
+  return std::size_t(it - index.begin());
+}
+template <class Index>
+void erase_key(Index& index, std::uint32_t key) {
+  auto* const it = index.begin() + position_in(index, key);
+  std::copy(it + 1, index.end(), it);
+  index.resize(index.size() - 1);
+}
+template <class Index>
+void insert_key(Index& index, std::uint32_t key, std::uint32_t slot) {
+  const std::size_t at = position_in(index, key);
+  index.resize(index.size() + 1);
+  std::copy_backward(index.begin() + long(at), index.end() - 1, index.end());
+  index[at] = {key, slot};
+}
+// A free slot, else the least recently used one not needed by this prefetch (clock), else none.
+template <class Slots>
+std::uint32_t pick_slot(const Slots& slots, std::uint64_t clock) {
+  std::uint32_t best = 0xffffffffu;
+  for (std::uint32_t i = 0; i < slots.size(); ++i) {
+    if (!slots[i].used) return i;
+    if (slots[i].last_used != clock && (best == 0xffffffffu || slots[i].last_used < slots[best].last_used)) best = i;
+  }
+  return best;
+}
+
 bool finite_edge(const GraphEdge& e) {
   for (float v : e.t)
     if (!std::isfinite(v)) return false;
@@ -60,21 +90,30 @@ MapBundle::MapBundle(const BundleCapacity& c)
       landmarks_(std::size_t(c.cache_nodes) * c.max_landmarks_per_node),
       slots_(c.cache_nodes),
       index_(c.cache_nodes),
-      record_(bundle::max_record_bytes(c.max_landmarks_per_node)),
+      patches_(std::size_t(c.cache_patch_banks) * c.max_patches_per_place),
+      bank_slots_(c.cache_patch_banks),
+      bank_index_(c.cache_patch_banks),
+      record_(bundle::max_record_bytes(c.max_landmarks_per_node, c.max_patches_per_place)),
       region_(c.max_region_nodes),
       search_(c.max_region_nodes * 4u) {  // the region plus the unexpanded nodes just outside it
   landmarks_.resize(landmarks_.capacity());
   slots_.resize(c.cache_nodes);
+  patches_.resize(patches_.capacity());
+  bank_slots_.resize(c.cache_patch_banks);
   record_.resize(record_.capacity());
   for (std::uint32_t i = 0; i < c.cache_nodes; ++i)
     slots_[i].node.landmarks = landmarks_.data() + std::size_t(i) * c.max_landmarks_per_node;
+  for (std::uint32_t i = 0; i < c.cache_patch_banks; ++i)
+    bank_slots_[i].patches = patches_.data() + std::size_t(i) * c.max_patches_per_place;
 }
 
 MapBundle::~MapBundle() { close(); }
 
 std::uint64_t MapBundle::cache_bytes() const {
   return landmarks_.capacity() * sizeof(MapLandmark) + slots_.capacity() * sizeof(Slot) +
-         index_.capacity() * sizeof(IndexEntry) + record_.capacity() + region_.capacity() * sizeof(NodePose);
+         index_.capacity() * sizeof(IndexEntry) + patches_.capacity() * sizeof(PatchLandmark) +
+         bank_slots_.capacity() * sizeof(BankSlot) + bank_index_.capacity() * sizeof(IndexEntry) + record_.capacity() +
+         region_.capacity() * sizeof(NodePose);
 }
 
 void MapBundle::close() {
@@ -85,6 +124,8 @@ void MapBundle::close() {
   table_ = nullptr, offsets_ = nullptr, edges_ = nullptr, paths_ = nullptr;
   index_.clear();
   for (Slot& s : slots_) s.used = false;
+  bank_index_.clear();
+  for (BankSlot& s : bank_slots_) s.used = false;
   header_ = bundle::Header{};
 }
 
@@ -114,18 +155,19 @@ BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash
   struct stat st {};
   if (::fstat(fd_, &st) != 0) return fail(status(BundleError::Io, "stat: %s", std::strerror(errno)));
   const std::uint64_t size = std::uint64_t(st.st_size);
-  if (size < sizeof(bundle::Header)) {
-    if (size >= 8 && read_at(0, &header_, 8) && std::memcmp(header_.magic, bundle::kMagic, 8) == 0)
-      return fail(status(BundleError::Truncated, "file is %llu bytes, shorter than the header", (unsigned long long)size));
-    return fail(status(BundleError::NotABundle, "not a dub4 map bundle (%llu bytes)", (unsigned long long)size));
-  }
-  if (auto s = read_at(0, &header_, sizeof header_); !s) return fail(s);
-  if (std::memcmp(header_.magic, bundle::kMagic, 8) != 0) return fail(status(BundleError::NotABundle, "not a dub4 map bundle (bad magic)"));
+  // Magic and version first: another version's header may be shorter than this one's.
+  constexpr std::size_t kIdentity = offsetof(bundle::Header, format_version) + sizeof header_.format_version;
+  if (size < kIdentity || !read_at(0, &header_, kIdentity) || std::memcmp(header_.magic, bundle::kMagic, 8) != 0)
+    return fail(status(BundleError::NotABundle, "not a dub4 map bundle (%s)", size < kIdentity ? "too short" : "bad magic"));
   if (header_.format_version != bundle::kFormatVersion)
     return fail(status(BundleError::Version,
-                       "format version %u, this build reads %u: re-export it from its host map with "
+                       "format version %u, this build reads %u%s: re-export it from its host map with "
                        "`dub4-map export` (rebuild the map with `dub4-map build` for every cue)",
-                       header_.format_version, bundle::kFormatVersion));
+                       header_.format_version, bundle::kFormatVersion,
+                       header_.format_version < bundle::kFormatVersion ? " (older bundles have no patch detectors)" : ""));
+  if (size < sizeof(bundle::Header))
+    return fail(status(BundleError::Truncated, "file is %llu bytes, shorter than the header", (unsigned long long)size));
+  if (auto s = read_at(0, &header_, sizeof header_); !s) return fail(s);
   if (crc32(&header_, offsetof(bundle::Header, header_crc)) != header_.header_crc)
     return fail(status(BundleError::Checksum, "header checksum mismatch"));
   if (header_.file_bytes != size)
@@ -139,6 +181,9 @@ BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash
   if (header_.max_node_landmarks > cap_.max_landmarks_per_node)
     return fail(status(BundleError::Capacity, "a node holds %u landmarks, the cache slot %u", header_.max_node_landmarks,
                        cap_.max_landmarks_per_node));
+  if (header_.max_node_patches > cap_.max_patches_per_place)
+    return fail(status(BundleError::Capacity, "a place holds %u patch detectors, the bank slot %u (map.max_patches_per_place)",
+                       header_.max_node_patches, cap_.max_patches_per_place));
   if (auto s = verify_sections(size); !s) return fail(s);
   return {};
 }
@@ -178,7 +223,8 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
   for (std::uint32_t n = 0; n < h.node_count; ++n) {
     const bundle::NodeEntry& e = table_[n];
     if (e.record_offset < sizeof h || e.record_offset + e.record_bytes > h.node_table_offset ||
-        e.record_bytes < bundle::kRecordFixedBytes || e.record_bytes > bundle::max_record_bytes(h.max_node_landmarks) ||
+        e.record_bytes < bundle::kRecordFixedBytes ||
+        e.record_bytes > bundle::max_record_bytes(h.max_node_landmarks, h.max_node_patches) ||
         e.experience >= h.experience_count)
       return status(BundleError::Corrupt, "node %u: entry out of bounds", n);
     if (offsets_[n + 1] < offsets_[n]) return status(BundleError::Corrupt, "node %u: graph offsets decrease", n);
@@ -205,11 +251,7 @@ void MapBundle::release_pages() {
 
 GraphView MapBundle::graph() const { return {offsets_, edges_, offsets_ ? header_.node_count : 0}; }
 
-std::size_t MapBundle::index_position(std::uint32_t node) const {
-  const auto it = std::lower_bound(index_.begin(), index_.end(), node,
-                                   [](const IndexEntry& e, std::uint32_t n) { return e.node < n; });
-  return std::size_t(it - index_.begin());
-}
+std::size_t MapBundle::index_position(std::uint32_t node) const { return position_in(index_, node); }
 
 const MapBundle::IndexEntry* MapBundle::cached(std::uint32_t node) const {
   const std::size_t at = index_position(node);
@@ -221,59 +263,115 @@ const CachedNode* MapBundle::node(std::uint32_t index) const {
   return e ? &slots_[e->slot].node : nullptr;
 }
 
-BundleStatus MapBundle::load(std::uint32_t n, std::uint32_t& slot) {
-  // A free slot, else the least recently used one not needed by this prefetch.
-  std::uint32_t best = 0xffffffffu;
-  for (std::uint32_t i = 0; i < slots_.size(); ++i) {
-    if (!slots_[i].used) {
-      best = i;
-      break;
-    }
-    if (slots_[i].last_used != clock_ && (best == 0xffffffffu || slots_[i].last_used < slots_[best].last_used)) best = i;
-  }
-  if (best == 0xffffffffu) return status(BundleError::Capacity, "node cache full (%u nodes)", cap_.cache_nodes);
-  Slot& s = slots_[best];
-  if (s.used) {  // evict
-    auto* const it = index_.begin() + index_position(s.node.node);
-    std::copy(it + 1, index_.end(), it);
-    index_.resize(index_.size() - 1);
-    s.used = false;
-  }
+BundleStatus MapBundle::read_record(std::uint32_t n) {
   const bundle::NodeEntry& e = table_[n];
   if (auto st = read_at(e.record_offset, record_.data(), e.record_bytes); !st) return st;
   if (crc32(record_.data(), e.record_bytes) != e.record_crc) return status(BundleError::Checksum, "node %u: record checksum mismatch", n);
-  std::size_t count = 0;
+  return {};
+}
+
+BundleStatus MapBundle::load(std::uint32_t n, std::uint32_t& slot) {
+  const std::uint32_t best = pick_slot(slots_, clock_);
+  if (best == 0xffffffffu) return status(BundleError::Capacity, "node cache full (%u nodes)", cap_.cache_nodes);
+  Slot& s = slots_[best];
+  if (s.used) {  // evict
+    erase_key(index_, s.node.node);
+    s.used = false;
+  }
+  if (auto st = read_record(n); !st) return st;
+  std::size_t count = 0, n_patches = 0;
+  bundle::PatchRef ref;
   const char* why = "";
-  if (!bundle::decode_record(record_.data(), e.record_bytes, n, const_cast<MapLandmark*>(s.node.landmarks),
-                             cap_.max_landmarks_per_node, count, why))
+  if (!bundle::decode_record(record_.data(), table_[n].record_bytes, n, header_.node_count,
+                             const_cast<MapLandmark*>(s.node.landmarks), cap_.max_landmarks_per_node, count, ref,
+                             n_patches, why))
     return status(BundleError::Corrupt, "node %u: %s", n, why);
   s.node.node = n;
   s.node.count = std::uint32_t(count);
+  s.node.patch_place = ref.place;
+  s.node.T_node_place = ref.T_node_place;
+  s.node.patches = nullptr;  // link_banks() points it at its place's bank
+  s.node.patch_count = 0;
   s.used = true;
   s.last_used = clock_;
-  const std::size_t at = index_position(n);
-  index_.resize(index_.size() + 1);
-  std::copy_backward(index_.begin() + long(at), index_.end() - 1, index_.end());
-  index_[at] = {n, best};
+  insert_key(index_, n, best);
   slot = best;
   return {};
+}
+
+BundleStatus MapBundle::load_bank(std::uint32_t place, std::uint32_t referenced_by) {
+  const std::uint32_t best = pick_slot(bank_slots_, clock_);
+  if (best == 0xffffffffu) return status(BundleError::Capacity, "patch bank cache full (%u places)", cap_.cache_patch_banks);
+  BankSlot& s = bank_slots_[best];
+  if (s.used) {  // evict
+    erase_key(bank_index_, s.place);
+    s.used = false;
+  }
+  if (auto st = read_record(place); !st) return st;
+  std::size_t count = 0;
+  const char* why = "";
+  if (!bundle::decode_record_patches(record_.data(), table_[place].record_bytes, s.patches, cap_.max_patches_per_place,
+                                     count, why))
+    return status(BundleError::Corrupt, "place %u: %s", place, why);
+  if (count == 0)
+    return status(BundleError::Corrupt, "node %u references place %u, which holds no patch detectors", referenced_by, place);
+  s.place = place;
+  s.count = std::uint32_t(count);
+  s.used = true;
+  s.last_used = clock_;
+  insert_key(bank_index_, place, best);
+  return {};
+}
+
+void MapBundle::link_banks() {
+  for (Slot& s : slots_) {
+    if (!s.used) continue;
+    s.node.patches = nullptr;
+    s.node.patch_count = 0;
+    if (s.node.patch_place == bundle::kNoPlace) continue;
+    const std::size_t at = position_in(bank_index_, s.node.patch_place);
+    if (at < bank_index_.size() && bank_index_[at].node == s.node.patch_place) {
+      const BankSlot& b = bank_slots_[bank_index_[at].slot];
+      s.node.patches = b.patches;
+      s.node.patch_count = b.count;
+    }
+  }
 }
 
 BundleStatus MapBundle::verify_records() {
   if (!is_open()) return status(BundleError::NotOpen, "verify with no map open");
   if (slots_.empty()) return status(BundleError::Capacity, "no cache slot to decode into");
+  if (bank_slots_.empty() && header_.patch_count > 0) return status(BundleError::Capacity, "no bank slot to decode into");
   index_.clear();
   for (Slot& s : slots_) s.used = false;
+  bank_index_.clear();
+  for (BankSlot& s : bank_slots_) s.used = false;
+  std::uint32_t patches = 0, places = 0;
   for (std::uint32_t n = 0; n < header_.node_count; ++n) {
-    const bundle::NodeEntry& e = table_[n];
-    if (auto st = read_at(e.record_offset, record_.data(), e.record_bytes); !st) return st;
-    if (crc32(record_.data(), e.record_bytes) != e.record_crc) return status(BundleError::Checksum, "node %u: record checksum mismatch", n);
-    std::size_t count = 0;
+    if (auto st = read_record(n); !st) return st;
+    std::size_t count = 0, n_patches = 0;
+    bundle::PatchRef ref;
     const char* why = "";
-    if (!bundle::decode_record(record_.data(), e.record_bytes, n, const_cast<MapLandmark*>(slots_[0].node.landmarks),
-                               cap_.max_landmarks_per_node, count, why))
+    if (!bundle::decode_record(record_.data(), table_[n].record_bytes, n, header_.node_count,
+                               const_cast<MapLandmark*>(slots_[0].node.landmarks), cap_.max_landmarks_per_node, count,
+                               ref, n_patches, why) ||
+        (n_patches > 0 && !bundle::decode_record_patches(record_.data(), table_[n].record_bytes, bank_slots_[0].patches,
+                                                         cap_.max_patches_per_place, n_patches, why)))
       return status(BundleError::Corrupt, "node %u: %s", n, why);
+    patches += std::uint32_t(n_patches);
+    places += n_patches > 0;
+    if (ref.place != bundle::kNoPlace) {  // the place's own record is checked in its turn; its counts say whether it has a bank
+      std::uint8_t fixed[bundle::kRecordFixedBytes];
+      if (auto st = read_at(table_[ref.place].record_offset, fixed, sizeof fixed); !st) return st;
+      std::uint16_t place_patches;
+      std::memcpy(&place_patches, fixed + 6 + 2 * int(FeatureType::Patch), 2);
+      if (place_patches == 0)
+        return status(BundleError::Corrupt, "node %u references place %u, which holds no patch detectors", n, ref.place);
+    }
   }
+  if (patches != header_.patch_count || places != header_.patch_place_count)
+    return status(BundleError::Corrupt, "the records hold %u patch detectors at %u places, the header says %u at %u", patches,
+                  places, header_.patch_count, header_.patch_place_count);
   return {};
 }
 
@@ -299,6 +397,22 @@ BundleStatus MapBundle::prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_
       if (s.error == BundleError::Capacity || s.error == BundleError::Io) break;
     }
   }
+  // The banks of the places the region's nodes reference (a bad bank is reported once per prefetch:
+  // the nodes referencing it keep no patches).
+  for (const NodePose& np : out) {
+    const CachedNode* c = node(np.node);
+    if (!c || c->patch_place == bundle::kNoPlace) continue;
+    const std::size_t at = position_in(bank_index_, c->patch_place);
+    if (at < bank_index_.size() && bank_index_[at].node == c->patch_place) {
+      bank_slots_[bank_index_[at].slot].last_used = clock_;
+      continue;
+    }
+    if (BundleStatus s = load_bank(c->patch_place, np.node); !s) {
+      if (result.ok()) result = s;
+      if (s.error == BundleError::Capacity || s.error == BundleError::Io) break;
+    }
+  }
+  link_banks();
   return result;
 }
 

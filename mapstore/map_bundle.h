@@ -3,7 +3,9 @@
 // table, graph and path memory, every record's bounds) by streaming it through a small buffer, then
 // maps the node table and graph read-only: the graph is searched in place, so only the pages around
 // the robot become resident. Node landmarks are read on demand into a node cache of fixed capacity set
-// at construction, so memory is bounded by the configuration whatever the size of the map.
+// at construction, so memory is bounded by the configuration whatever the size of the map. The patch
+// detectors of the places the cached nodes reference are read into a bank cache of their own, also of
+// fixed capacity.
 // After open(), prefetch()/node() never allocate. Not thread-safe: prefetch between localisation
 // rounds; workers may read cached nodes concurrently while nothing is being prefetched.
 #include <cstddef>
@@ -12,6 +14,7 @@
 #include "core/common/fixed_vector.h"
 #include "core/graph/graph_search.h"
 #include "core/localise/map_landmark.h"
+#include "core/patch/patch_detector.h"
 #include "mapstore/bundle_format.h"
 
 namespace dub4::mapstore {
@@ -20,6 +23,8 @@ struct BundleCapacity {
   std::uint32_t cache_nodes = 512;            // nodes held in memory at once
   std::uint32_t max_landmarks_per_node = 2700;  // slot size (every point cue); a bundle with larger nodes is refused
   std::uint32_t max_region_nodes = 4096;      // most nodes one prefetch region may hold
+  std::uint32_t cache_patch_banks = 64;       // places' patch banks held in memory at once
+  std::uint32_t max_patches_per_place = 128;  // bank slot size; a bundle with a larger bank is refused
 };
 
 enum class BundleError : std::uint8_t {
@@ -46,8 +51,15 @@ struct PagingCounters {
 
 struct CachedNode {
   std::uint32_t node = 0;
-  std::uint32_t count = 0;
+  std::uint32_t count = 0;  // point landmarks
   const MapLandmark* landmarks = nullptr;
+  // The node's place (bundle::kNoPlace: none; a place is usually its own) and the place's vehicle frame
+  // in this node's, [R | t]. patches: the place's detectors (X in the place's frame) while its bank is
+  // cached (prefetch loads the banks of the region's places), else nullptr and patch_count 0.
+  std::uint32_t patch_place = bundle::kNoPlace;
+  Eigen::Matrix<float, 3, 4> T_node_place = Eigen::Matrix<float, 3, 4>::Identity();
+  const PatchLandmark* patches = nullptr;
+  std::uint32_t patch_count = 0;
 };
 
 class MapBundle {
@@ -69,9 +81,12 @@ class MapBundle {
   const bundle::PathEdge* path_edges() const { return paths_; }
 
   // Loads every node within radius_m of the robot (BFS from seed with prior T_robot_seed), nearest
-  // hops first, evicting the least recently used nodes outside the region. region (nullable) receives
-  // the region. Capacity when the region or the cache is too small (what fitted stays loaded);
-  // Checksum/Corrupt when a node record is bad (the other nodes still load; the node stays absent).
+  // hops first, evicting the least recently used nodes outside the region, then the patch banks of
+  // the places the region's nodes reference (a place may lie outside the region), evicting the least
+  // recently used banks no region node references. region (nullable) receives the region. Capacity
+  // when the region, the node cache or the bank cache is too small (what fitted stays loaded);
+  // Checksum/Corrupt when a node record is bad (the other nodes still load; the node, or the bank,
+  // stays absent).
   BundleStatus prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_robot_seed, double radius_m,
                         IVector<NodePose>* region = nullptr);
   // Reads and checks every node record (host tools' verify; empties the cache).
@@ -79,6 +94,7 @@ class MapBundle {
   // A cached node, or nullptr.
   const CachedNode* node(std::uint32_t index) const;
   std::uint32_t cached_count() const { return std::uint32_t(index_.size()); }
+  std::uint32_t cached_patch_banks() const { return std::uint32_t(bank_index_.size()); }
   std::uint64_t cache_bytes() const;  // memory the cache reserved at construction
   const PagingCounters& paging() const { return paging_; }
   // The mapped part of the file (node table, graph, path memory); null when closed.
@@ -87,6 +103,9 @@ class MapBundle {
 
  private:
   BundleStatus load(std::uint32_t node, std::uint32_t& slot);
+  BundleStatus load_bank(std::uint32_t place, std::uint32_t referenced_by);
+  BundleStatus read_record(std::uint32_t node);  // into record_, CRC checked
+  void link_banks();  // points every cached node at its place's cached bank, or at none
   BundleStatus verify_sections(std::uint64_t file_bytes);
   BundleStatus read_at(std::uint64_t offset, void* dst, std::size_t n) const;
   void release_pages();  // MADV_DONTNEED on the mapping, checked
@@ -112,9 +131,18 @@ class MapBundle {
   struct IndexEntry {
     std::uint32_t node, slot;
   };
+  struct BankSlot {
+    std::uint32_t place = 0, count = 0;
+    PatchLandmark* patches = nullptr;
+    std::uint64_t last_used = 0;
+    bool used = false;
+  };
   BoundedVector<MapLandmark> landmarks_;  // cache_nodes x max_landmarks_per_node
   BoundedVector<Slot> slots_;
   BoundedVector<IndexEntry> index_;       // cached nodes, sorted by node
+  BoundedVector<PatchLandmark> patches_;  // cache_patch_banks x max_patches_per_place
+  BoundedVector<BankSlot> bank_slots_;
+  BoundedVector<IndexEntry> bank_index_;  // cached banks {place, slot}, sorted by place
   BoundedVector<std::uint8_t> record_;    // one record being read
   BoundedVector<NodePose> region_;
   GraphSearch search_;

@@ -6,12 +6,15 @@
 //   verify host.db               schema, foreign keys, landmark checksums; non-zero exit on a fault
 //   merge JOURNAL --map host.db  bring a pod journal's experiences and path memory into the map
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
+#include <algorithm>
+#include <cstddef>
 #include <cstdio>
 #include <ctime>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "core/common/crc32.h"
 #include "mapstore/export_bundle.h"
 #include "hal/log/stereo_log.h"
 #include "mapstore/journal_merge.h"
@@ -141,17 +144,34 @@ int export_map(const std::string& map_path, const std::string& out) {
     return 1;
   }
   const double per_m = rep.odometry_m > 0 ? double(rep.bytes) / rep.odometry_m : 0;
-  std::printf("%s: %u experiences, %u nodes, %u edges, %llu landmarks, %llu bytes (%.0f bytes per node, %.0f bytes "
-              "per metre per experience over %.0f m), revision %llu, calibration %s\n",
+  std::printf("%s: %u experiences, %u nodes, %u edges, %llu landmarks, %llu patch detectors at %u places, %llu bytes "
+              "(%.0f bytes per node, %.0f bytes per metre per experience over %.0f m), revision %llu, calibration %s\n",
               out.c_str(), rep.experiences, rep.nodes, rep.edges, (unsigned long long)rep.landmarks,
+              (unsigned long long)rep.patch_detectors, rep.patch_places,
               (unsigned long long)rep.bytes, rep.nodes ? double(rep.bytes) / rep.nodes : 0.0, per_m, rep.odometry_m,
               (unsigned long long)rep.revision, dub4::host::hex64(rep.calib_hash).c_str());
   return 0;
 }
 
+// A one-node, one-bank cache big enough for this bundle's largest node and place (from its header,
+// when that is intact; else any node and open() names what is wrong): enough to check and describe it.
+dub4::mapstore::BundleCapacity describing_capacity(const std::string& path) {
+  namespace bundle = dub4::mapstore::bundle;
+  dub4::mapstore::BundleCapacity c{1, bundle::kMaxLandmarksPerNode, 16, 1, 1};
+  bundle::Header h{};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  const bool read = f && std::fread(&h, sizeof h, 1, f) == 1;
+  if (f) std::fclose(f);
+  if (read && h.format_version == bundle::kFormatVersion && dub4::crc32(&h, offsetof(bundle::Header, header_crc)) == h.header_crc &&
+      h.max_node_landmarks <= bundle::kMaxLandmarksPerNode && h.max_node_patches <= bundle::kMaxLandmarksPerNode) {
+    c.max_landmarks_per_node = std::max<std::uint32_t>(h.max_node_landmarks, 1);
+    c.max_patches_per_place = std::max<std::uint32_t>(h.max_node_patches, 1);
+  }
+  return c;
+}
+
 int bundle_info(const std::string& path, bool json, bool verify) {
-  // A one-node cache big enough for any node: enough to check and describe the bundle.
-  dub4::mapstore::MapBundle b({1, dub4::mapstore::bundle::kMaxLandmarksPerNode, 16});
+  dub4::mapstore::MapBundle b(describing_capacity(path));
   dub4::mapstore::BundleStatus s = b.open(path.c_str(), 0);
   if (s && verify) s = b.verify_records();
   if (!s) {
@@ -168,16 +188,16 @@ int bundle_info(const std::string& path, bool json, bool verify) {
   } else if (json) {
     std::printf("{\"format\": \"dub4map\", \"format_version\": %u, \"revision\": %llu, \"calib_hash\": \"%s\", "
                 "\"experiences\": %u, \"nodes\": %u, \"edges\": %u, \"loop_closures\": %u, \"landmarks\": %llu, "
-                "\"path_edges\": %u, \"bytes\": %llu}\n",
+                "\"patch_detectors\": %u, \"patch_places\": %u, \"path_edges\": %u, \"bytes\": %llu}\n",
                 h.format_version, (unsigned long long)h.map_revision, dub4::host::hex64(h.calib_hash).c_str(), h.experience_count,
-                h.node_count, h.edge_count / 2, closures / 2, (unsigned long long)landmarks, h.path_edge_count,
-                (unsigned long long)h.file_bytes);
+                h.node_count, h.edge_count / 2, closures / 2, (unsigned long long)landmarks, h.patch_count,
+                h.patch_place_count, h.path_edge_count, (unsigned long long)h.file_bytes);
   } else {
     std::printf("%s: dub4 map bundle v%u, revision %llu, calibration %s: %u experiences, %u nodes, %u edges (%u loop "
-                "closures), %llu landmarks, %u path edges, %llu bytes\n",
+                "closures), %llu landmarks, %u patch detectors at %u places, %u path edges, %llu bytes\n",
                 path.c_str(), h.format_version, (unsigned long long)h.map_revision, dub4::host::hex64(h.calib_hash).c_str(),
                 h.experience_count, h.node_count, h.edge_count / 2, closures / 2, (unsigned long long)landmarks,
-                h.path_edge_count, (unsigned long long)h.file_bytes);
+                h.patch_count, h.patch_place_count, h.path_edge_count, (unsigned long long)h.file_bytes);
   }
   return 0;
 }
@@ -199,20 +219,30 @@ int info(const std::string& path, bool json) {
     std::vector<dub4::mapstore::StoredLandmark> lms;
     if (db.landmarks(id, lms)) landmarks += lms.size();
   }
+  std::int64_t patch_detectors = 0;
+  std::vector<std::int64_t> places;
+  if (r) r = db.patch_detector_count(patch_detectors);
+  if (r) r = db.patch_places(places);
+  if (!r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
   std::vector<std::pair<std::string, std::int64_t>> sizes;
   if (auto s = db.bytes_by_table(sizes); !s) std::fprintf(stderr, "dub4-map: %s\n", s.message.c_str());
   std::int64_t total = 0;
   for (const auto& [name, bytes] : sizes) total += bytes;
   if (json) {
-    std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, \"bytes\": %lld, "
-                "\"bytes_by_table\": {",
-                exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)total);
+    std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, \"patch_detectors\": %lld, "
+                "\"patch_places\": %zu, \"bytes\": %lld, \"bytes_by_table\": {",
+                exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors, places.size(),
+                (long long)total);
     for (std::size_t i = 0; i < sizes.size(); ++i)
       std::printf("%s\"%s\": %lld", i ? ", " : "", sizes[i].first.c_str(), (long long)sizes[i].second);
     std::printf("}}\n");
   } else {
-    std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks, %lld bytes\n", path.c_str(), exps.size(),
-                g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)total);
+    std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks, %lld patch detectors at %zu places, %lld bytes\n",
+                path.c_str(), exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors,
+                places.size(), (long long)total);
     for (const auto& [name, bytes] : sizes) std::printf("  %-28s %12lld bytes\n", name.c_str(), (long long)bytes);
   }
   return 0;

@@ -1,7 +1,8 @@
 // The memory init reserves, from the capacities alone, so a configuration can be judged against the
 // ECU's budget before anything is allocated. Each term mirrors one constructor's buffer sizes:
-//   map       MapBundle: node cache (landmark slots, LRU slots, index, one record, the region) and
-//             its prefetch GraphSearch over 4 x max_region_nodes.
+//   map       MapBundle: node cache (landmark slots, LRU slots, index, one record, the region), patch
+//             bank cache (detector slots, LRU slots, index) and its prefetch GraphSearch over
+//             4 x max_region_nodes.
 //   localiser Localiser: candidate GraphSearch over 4 x max_candidates, per-candidate and per-attempt
 //             arrays, PathMemory, RecentAttempts, PathRanker, and one NodeMatcher per worker.
 //   vo        VisualOdometry: raw corners, both frames' features, association and refinement scratch;
@@ -31,6 +32,12 @@ struct BundleSlot {
 struct BundleIndexEntry {
   std::uint32_t node, slot;
 };
+struct BundleBankSlot {
+  std::uint32_t place, count;
+  PatchLandmark* patches;
+  std::uint64_t last_used;
+  bool used;
+};
 struct PodPoseRecord {  // firmware/pod/pod_records.h PoseRecord
   std::uint32_t frame, node;
   std::uint8_t state;
@@ -59,10 +66,13 @@ u64 grid_cells_bytes(u64 width, u64 height, u64 cell) {
 }
 
 u64 map_cache_bytes(const mapstore::BundleCapacity& c) {
-  const u64 nodes = c.cache_nodes;
+  const u64 nodes = c.cache_nodes, banks = c.cache_patch_banks;
   return nodes * c.max_landmarks_per_node * sizeof(MapLandmark) +
          nodes * (sizeof(BundleSlot) + sizeof(BundleIndexEntry)) +
-         mapstore::bundle::max_record_bytes(c.max_landmarks_per_node) + u64(c.max_region_nodes) * sizeof(NodePose);
+         banks * c.max_patches_per_place * sizeof(PatchLandmark) +
+         banks * (sizeof(BundleBankSlot) + sizeof(BundleIndexEntry)) +
+         mapstore::bundle::max_record_bytes(c.max_landmarks_per_node, c.max_patches_per_place) +
+         u64(c.max_region_nodes) * sizeof(NodePose);
 }
 
 u64 node_matcher_bytes(const LocaliserConfig& c, u64 width, u64 height) {

@@ -336,6 +336,10 @@ const std::array kParams = {
           "2700", kCount16, "capacity: landmarks per cached node; a bundle with larger nodes is refused"},
     Param{"map.max_region_nodes", [](C c) -> FieldRef { return &c.map.capacity.max_region_nodes; }, "4096",
           {1, 1 << 20}, "capacity: nodes one prefetch region may hold"},
+    Param{"map.cache_patch_banks", [](C c) -> FieldRef { return &c.map.capacity.cache_patch_banks; }, "64",
+          {1, 1 << 16}, "capacity: places whose patch detectors are held in memory at once"},
+    Param{"map.max_patches_per_place", [](C c) -> FieldRef { return &c.map.capacity.max_patches_per_place; }, "128",
+          kCount16, "capacity: patch detectors per cached place; a bundle with larger places is refused"},
     Param{"map.prefetch_radius_m", [](C c) -> FieldRef { return &c.map.prefetch_radius_m; }, "17", kPositive,
           "nodes within this distance of the robot are loaded, metres"},
 

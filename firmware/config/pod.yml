@@ -302,6 +302,10 @@ map:
   max_landmarks_per_node: 2700
   # capacity: nodes one prefetch region may hold. [1, 1048576]
   max_region_nodes: 4096
+  # capacity: places whose patch detectors are held in memory at once. [1, 65536]
+  cache_patch_banks: 64
+  # capacity: patch detectors per cached place; a bundle with larger places is refused. [1, 65536]
+  max_patches_per_place: 128
   # nodes within this distance of the robot are loaded, metres. (0, 1000]
   prefetch_radius_m: 17
 

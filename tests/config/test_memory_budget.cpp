@@ -88,6 +88,7 @@ PodConfig small_pod() {
   PodConfig cfg = pod_with_journal();
   std::string error;
   for (const char* o : {"map.cache_nodes=128", "map.max_landmarks_per_node=500", "map.max_region_nodes=512",
+                        "map.cache_patch_banks=16", "map.max_patches_per_place=200",
                         "localiser.max_nodes=4096", "localiser.max_candidates=64", "localiser.max_attempts=6",
                         "localiser.max_workers=3", "localiser.max_live=700", "localiser.max_landmarks=900",
                         "localiser.max_path_edges=5000", "localiser.max_paths=40", "localiser.window_T=7",

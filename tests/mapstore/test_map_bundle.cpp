@@ -1,11 +1,13 @@
-// The pod's map bundle: what is written comes back within quantisation, the graph searched in place
-// matches the host's, the node cache stays within its capacity, and every kind of bad file is refused
-// with a named error.
+// The pod's map bundle: what is written comes back within quantisation (patch detectors exactly), the
+// graph searched in place matches the host's, the node and patch bank caches stay within their
+// capacities, and every kind of bad file is refused with a named error.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <random>
 #include <set>
@@ -13,6 +15,7 @@
 #include "alloc_counter.h"
 #include "core/common/crc32.h"
 #include "mapstore/bundle_writer.h"
+#include "mapstore/export_bundle.h"
 #include "mapstore/map_bundle.h"
 #include "synthetic_graph.h"
 
@@ -44,16 +47,60 @@ std::vector<MapLandmark> node_landmarks(std::uint32_t node, int n) {
   return v;
 }
 
+// A place's patch detectors: both window shapes, every weight value, one at infinity.
+std::vector<PatchLandmark> place_patches(std::uint32_t place, int n) {
+  std::mt19937 rng(place * 7919u + 1);
+  std::vector<PatchLandmark> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    PatchLandmark& l = v[std::size_t(i)];
+    l.X = Eigen::Vector4f(float(rng() % 4000) * 0.01f, float(int(rng() % 2000) - 1000) * 0.01f, 1.25f, i == 1 ? 0.f : 1.f);
+    l.detector.cells_w = i % 2 ? 8 : 16;
+    l.detector.cells_h = i % 2 ? 32 : 16;
+    l.detector.scale = 1e-5f * float(1 + rng() % 1000);
+    l.detector.bias = float(int(rng() % 2001) - 1000) * 1e-3f;
+    for (int k = 0; k < l.detector.weight_count(); ++k) l.detector.w[std::size_t(k)] = std::int8_t(int(rng() % 256) - 128);
+  }
+  return v;
+}
+
+void expect_same_patches(const PatchLandmark* got, std::uint32_t count, const std::vector<PatchLandmark>& truth) {
+  ASSERT_NE(got, nullptr);
+  ASSERT_EQ(count, truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    EXPECT_EQ(got[i].X, truth[i].X) << i;
+    EXPECT_EQ(got[i].detector.cells_w, truth[i].detector.cells_w) << i;
+    EXPECT_EQ(got[i].detector.cells_h, truth[i].detector.cells_h) << i;
+    EXPECT_EQ(got[i].detector.scale, truth[i].detector.scale) << i;
+    EXPECT_EQ(got[i].detector.bias, truth[i].detector.bias) << i;
+    EXPECT_EQ(got[i].detector.w, truth[i].detector.w) << i;
+  }
+}
+
 struct Fixture {
   test::SyntheticGraph g = test::make_synthetic_graph(3, 200, 10);
   std::string path = temp_path("map");
   int landmarks = 120;
+  // Every tenth node of an experience is a place of 2..5 detectors; every node references the
+  // nearest place of its experience, but for those of experience 2 at 7 m past a place.
+  static bool is_place(std::uint32_t n) { return n % 10 == 0; }
+  static int bank_size(std::uint32_t place) { return 2 + int(place / 10 % 4); }
+  static std::uint32_t place_of(std::uint32_t n) {
+    if (n / 200 == 2 && n % 10 == 7) return bundle::kNoPlace;
+    return n / 200 * 200 + std::uint32_t(std::lround((n % 200) / 10.0) * 10) % 200;
+  }
+  Eigen::Matrix<float, 3, 4> T_node_place(std::uint32_t n) const {
+    return (g.T_world_node[n].inverse() * g.T_world_node[place_of(n)]).matrix().topRows<3>().cast<float>();
+  }
   Fixture() {
     BundleWriter w;
     EXPECT_TRUE(w.open(path, 7, kCalib, 3, std::uint32_t(g.T_world_node.size())).ok);
     for (std::uint32_t n = 0; n < g.T_world_node.size(); ++n) {
       const auto lms = node_landmarks(n, landmarks);
-      EXPECT_TRUE(w.add_node(n / 200, n % 200, lms.data(), lms.size()).ok);
+      bundle::PatchRef ref;
+      ref.place = place_of(n);
+      if (ref.place != bundle::kNoPlace) ref.T_node_place = T_node_place(n);
+      const auto bank = is_place(n) ? place_patches(n, bank_size(n)) : std::vector<PatchLandmark>{};
+      EXPECT_TRUE(w.add_node(n / 200, n % 200, lms.data(), lms.size(), ref, bank.data(), bank.size()).ok);
     }
     EXPECT_TRUE(w.finish(g.offsets, g.edges, {{0, 3, 4}, {0, 4, 205}}).ok);
   }
@@ -107,8 +154,87 @@ TEST(MapBundle, RoundTripsWithinQuantisationAndSearchesInPlace) {
       else
         EXPECT_EQ(c->landmarks[k].descriptor.brief.bits, truth[k].descriptor.brief.bits);
     }
+    // Its place, the transform exactly as written, and the place's detectors bit for bit.
+    ASSERT_EQ(c->patch_place, Fixture::place_of(n)) << n;
+    if (c->patch_place == bundle::kNoPlace) {
+      EXPECT_EQ(c->patches, nullptr);
+      EXPECT_EQ(c->patch_count, 0u);
+      continue;
+    }
+    EXPECT_EQ(c->T_node_place, fx.T_node_place(n)) << n;
+    expect_same_patches(c->patches, c->patch_count, place_patches(c->patch_place, Fixture::bank_size(c->patch_place)));
   }
   EXPECT_EQ(b.node(0), nullptr);  // 250 m away: never loaded
+  // The header counts the detectors and places: 60 places of 2..5 detectors.
+  EXPECT_EQ(b.header().patch_place_count, 60u);
+  std::uint32_t total = 0;
+  for (std::uint32_t n = 0; n < 600; n += 10) total += std::uint32_t(Fixture::bank_size(n));
+  EXPECT_EQ(b.header().patch_count, total);
+  EXPECT_EQ(b.header().max_node_patches, 5u);
+  EXPECT_EQ(b.header().landmark_count, 600u * 120u);
+  EXPECT_TRUE(b.verify_records().ok());
+}
+
+TEST(MapBundle, PrefetchLoadsTheBanksOfTheRegionsPlacesWhereverTheyAre) {
+  Fixture fx;
+  MapBundle b({64, 200, 512});
+  ASSERT_TRUE(b.open(fx.path.c_str(), kCalib).ok());
+  BoundedVector<NodePose> region(512);
+  // Around node 255 within 1.5 m: 254..256 of experience 1 (and their neighbours on the other
+  // traverses), whose places 250 and 260 are outside the region.
+  const BundleStatus s = b.prefetch(255, Eigen::Isometry3d::Identity(), 1.5, &region);
+  ASSERT_TRUE(s.ok()) << s.message;
+  std::set<std::uint32_t> in_region, places;
+  for (const NodePose& np : region) in_region.insert(np.node);
+  ASSERT_TRUE(in_region.count(254) && in_region.count(255) && in_region.count(256));
+  EXPECT_FALSE(in_region.count(250) || in_region.count(260));
+  for (std::uint32_t n : in_region) {
+    const CachedNode* c = b.node(n);
+    ASSERT_NE(c, nullptr);
+    if (c->patch_place == bundle::kNoPlace) continue;
+    places.insert(c->patch_place);
+    expect_same_patches(c->patches, c->patch_count, place_patches(c->patch_place, Fixture::bank_size(c->patch_place)));
+  }
+  EXPECT_TRUE(places.count(250) && places.count(260));
+  EXPECT_EQ(b.cached_patch_banks(), places.size());
+  EXPECT_EQ(b.node(250), nullptr) << "a place's bank is loaded, not its node";
+  EXPECT_EQ(b.node(254)->patch_place, 250u);
+  EXPECT_EQ(b.node(255)->patch_place, 260u);
+
+  // One bank slot for a region of two places or more: Capacity, named; the bank that fitted is used.
+  MapBundle one({64, 200, 512, 1, 8});
+  ASSERT_TRUE(one.open(fx.path.c_str(), kCalib).ok());
+  const BundleStatus full = one.prefetch(255, Eigen::Isometry3d::Identity(), 1.5, &region);
+  EXPECT_EQ(full.error, BundleError::Capacity);
+  EXPECT_NE(std::strstr(full.message, "patch bank cache full"), nullptr) << full.message;
+  EXPECT_EQ(one.cached_patch_banks(), 1u);
+  int with = 0, without = 0;
+  for (const NodePose& np : region) {
+    const CachedNode* c = one.node(np.node);
+    ASSERT_NE(c, nullptr) << "every node still loads";
+    if (c->patch_place == bundle::kNoPlace) continue;
+    (c->patches ? with : without) += 1;
+  }
+  EXPECT_GT(with, 0);
+  EXPECT_GT(without, 0);
+
+  // Driving along with a few bank slots: the least recently used banks make way, and every region
+  // node's place is at hand.
+  MapBundle few({64, 200, 512, 8, 8});
+  ASSERT_TRUE(few.open(fx.path.c_str(), kCalib).ok());
+  for (std::uint32_t seed = 100; seed < 190; seed += 2) {
+    const BundleStatus d = few.prefetch(seed, Eigen::Isometry3d::Identity(), 2.0, &region);
+    ASSERT_TRUE(d.ok()) << d.message;
+    EXPECT_LE(few.cached_patch_banks(), 8u);
+    for (const NodePose& np : region) {
+      const CachedNode* c = few.node(np.node);
+      ASSERT_NE(c, nullptr);
+      EXPECT_EQ(c->patches != nullptr, c->patch_place != bundle::kNoPlace) << np.node;
+      if (c->patches) {
+        EXPECT_EQ(c->patch_count, std::uint32_t(Fixture::bank_size(c->patch_place)));
+      }
+    }
+  }
 }
 
 TEST(MapBundle, CacheStaysWithinCapacityAndEvictsTheLeastRecentlyUsed) {
@@ -132,14 +258,25 @@ TEST(MapBundle, CacheStaysWithinCapacityAndEvictsTheLeastRecentlyUsed) {
 TEST(MapBundle, PrefetchAllocatesNothing) {
   Fixture fx;
   MapBundle b({64, 200, 512});
+  MapBundle few_banks({64, 200, 512, 6, 5});  // banks evicted as it drives
   ASSERT_TRUE(b.open(fx.path.c_str(), kCalib).ok());
+  ASSERT_TRUE(few_banks.open(fx.path.c_str(), kCalib).ok());
   BoundedVector<NodePose> region(512);
   test::AllocationScope scope;
   Eigen::internal::set_is_malloc_allowed(false);
-  for (std::uint32_t seed = 0; seed < 200; seed += 3) b.prefetch(seed, Eigen::Isometry3d::Identity(), 6.0, &region);
+  for (std::uint32_t seed = 0; seed < 200; seed += 3) {
+    b.prefetch(seed, Eigen::Isometry3d::Identity(), 6.0, &region);
+    few_banks.prefetch(seed, Eigen::Isometry3d::Identity(), 2.0, &region);
+  }
+  const bool verified = few_banks.verify_records().ok();
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_EQ(scope.count(), 0);
+  EXPECT_TRUE(verified);
   EXPECT_GT(b.cached_count(), 20u);
+  EXPECT_GT(b.cached_patch_banks(), 3u);
+  const CachedNode* c = b.node(region[0].node);
+  ASSERT_NE(c, nullptr);
+  EXPECT_NE(c->patches, nullptr);
 }
 
 TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
@@ -169,8 +306,10 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
   EXPECT_EQ(open_bytes(patched(30, 1)).error, BundleError::Checksum);  // header field
   EXPECT_EQ(open_bytes(patched(h.node_table_offset + 5, 4)).error, BundleError::Checksum);
   EXPECT_EQ(open_bytes(patched(h.graph_offset + 4000, 2)).error, BundleError::Checksum);
-  for (std::uint16_t version : {std::uint16_t(bundle::kFormatVersion + 1), std::uint16_t(1)}) {
-    std::vector<char> v = good;  // a newer format, or one before the point cues: refused as such, not as corruption
+  for (std::uint16_t version : {std::uint16_t(bundle::kFormatVersion + 1), std::uint16_t(1), std::uint16_t(2)}) {
+    // A newer format, one before the point cues, or one before the patch detectors: refused as such,
+    // not as corruption.
+    std::vector<char> v = good;
     bundle::Header n = h;
     n.format_version = version;
     n.header_crc = crc32(&n, offsetof(bundle::Header, header_crc));
@@ -178,6 +317,15 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
     const BundleStatus s = open_bytes(v);
     EXPECT_EQ(s.error, BundleError::Version) << s.message;
     EXPECT_NE(std::strstr(s.message, "dub4-map export"), nullptr) << "the message says how to rebuild: " << s.message;
+    if (version == 2) {
+      EXPECT_NE(std::strstr(s.message, "no patch detectors"), nullptr) << s.message;
+    }
+  }
+  {  // a version-2 bundle shorter than this version's header is still refused by its version
+    std::vector<char> v(good.begin(), good.begin() + 104);
+    const std::uint16_t two = 2;
+    std::memcpy(v.data() + 8, &two, 2);
+    EXPECT_EQ(open_bytes(v).error, BundleError::Version);
   }
   {
     const BundleStatus s = open_bytes(good, kCalib + 1);
@@ -188,6 +336,10 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
     MapBundle small({64, 100, 512});  // nodes hold 120 landmarks
     write_all(bad, good);
     EXPECT_EQ(small.open(bad.c_str(), kCalib).error, BundleError::Capacity);
+    MapBundle small_banks({64, 200, 512, 64, 4});  // places hold up to 5 detectors
+    const BundleStatus s = small_banks.open(bad.c_str(), kCalib);
+    EXPECT_EQ(s.error, BundleError::Capacity);
+    EXPECT_NE(std::strstr(s.message, "5 patch detectors"), nullptr) << s.message;
   }
   {
     // A damaged node record is found when the node is loaded: named, and its neighbours still load.
@@ -220,4 +372,188 @@ TEST(BundleWriter, AFailedExportLeavesTheOldBundleUntouched) {
   EXPECT_FALSE(std::filesystem::exists(fx.path + ".partial"));
   BundleWriter w;
   EXPECT_FALSE(w.open("/nonexistent-dir/x.dub4map", 1, kCalib, 1, 1).ok);
+}
+
+TEST(BundleWriter, RefusesPlacesWithoutDetectorsAndDetectorsItCannotStore) {
+  const std::string path = temp_path("refs");
+  const auto lms = node_landmarks(0, 10);
+  const auto bank = place_patches(0, 3);
+  bundle::PatchRef to0, to1, outside;
+  to0.place = 0, to1.place = 1, outside.place = 2;
+  {  // node 1 references node 0, which holds no detectors
+    BundleWriter w;
+    ASSERT_TRUE(w.open(path, 1, kCalib, 1, 2).ok);
+    ASSERT_TRUE(w.add_node(0, 0, lms.data(), lms.size()).ok);
+    ASSERT_TRUE(w.add_node(0, 1, lms.data(), lms.size(), to0, nullptr, 0).ok);
+    const Result r = w.finish({0, 0, 0}, {}, {});
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.message.find("node 1 references place 0, which holds no patch detectors"), std::string::npos) << r.message;
+  }
+  {
+    BundleWriter w;
+    ASSERT_TRUE(w.open(path, 1, kCalib, 1, 2).ok);
+    const Result r = w.add_node(0, 0, lms.data(), lms.size(), outside, nullptr, 0);
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.message.find("outside the map"), std::string::npos) << r.message;
+  }
+  {
+    BundleWriter w;
+    ASSERT_TRUE(w.open(path, 1, kCalib, 1, 2).ok);
+    auto bad = bank;
+    bad[2].X.x() = std::numeric_limits<float>::infinity();
+    const Result r = w.add_node(0, 0, lms.data(), lms.size(), to0, bad.data(), bad.size());
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.message.find("patch landmark 2"), std::string::npos) << r.message;
+  }
+  {  // a forward reference is fine: node 0 uses node 1's detectors
+    BundleWriter w;
+    ASSERT_TRUE(w.open(path, 1, kCalib, 1, 2).ok);
+    ASSERT_TRUE(w.add_node(0, 0, lms.data(), lms.size(), to1, nullptr, 0).ok);
+    ASSERT_TRUE(w.add_node(0, 1, lms.data(), lms.size(), to1, bank.data(), bank.size()).ok);
+    const Result r = w.finish({0, 0, 0}, {}, {});
+    EXPECT_TRUE(r.ok) << r.message;
+    MapBundle b({4, 16, 16, 2, 4});
+    ASSERT_TRUE(b.open(path.c_str(), kCalib).ok());
+    ASSERT_TRUE(b.verify_records().ok());
+    EXPECT_EQ(b.header().patch_count, 3u);
+    EXPECT_EQ(b.header().patch_place_count, 1u);
+  }
+  std::filesystem::remove(path);
+}
+
+TEST(BundleRecord, InconsistentPatchSectionsAreRefusedWithAReason) {
+  const auto lms = node_landmarks(3, 40);
+  const auto bank = place_patches(3, 4);
+  bundle::PatchRef ref;
+  ref.place = 9;
+  std::vector<std::uint8_t> rec(bundle::max_record_bytes(lms.size(), bank.size()));
+  std::size_t bytes = 0;
+  ASSERT_TRUE(bundle::encode_record(3, lms.data(), lms.size(), ref, bank.data(), bank.size(), rec.data(), bytes));
+  rec.resize(bytes);
+  std::vector<MapLandmark> out(64);
+  std::vector<PatchLandmark> patches(8);
+  std::size_t n = 0, np = 0;
+  bundle::PatchRef got;
+  const char* why = "";
+  ASSERT_TRUE(bundle::decode_record(rec.data(), rec.size(), 3, 10, out.data(), out.size(), n, got, np, why)) << why;
+  EXPECT_EQ(n, 40u);
+  EXPECT_EQ(np, 4u);
+  EXPECT_EQ(got.place, 9u);
+  ASSERT_TRUE(bundle::decode_record_patches(rec.data(), rec.size(), patches.data(), patches.size(), np, why)) << why;
+  expect_same_patches(patches.data(), std::uint32_t(np), bank);
+  const auto refused = [&](std::vector<std::uint8_t> r, std::uint32_t node_count = 10) {
+    why = "";
+    if (bundle::decode_record(r.data(), r.size(), 3, node_count, out.data(), out.size(), n, got, np, why) &&
+        bundle::decode_record_patches(r.data(), r.size(), patches.data(), patches.size(), np, why))
+      return std::string("accepted");
+    return std::string(why);
+  };
+  EXPECT_EQ(refused(rec, 9), "place reference outside the map");
+  const std::size_t ref_at = bundle::record_point_bytes({10, 10, 10, 10, 4}) - bundle::kPatchRefBytes;
+  ASSERT_EQ(bundle::record_point_bytes({10, 10, 10, 10, 4}) + 2 * patch_entry_bytes(256) + 2 * patch_entry_bytes(256), rec.size());
+  {
+    auto r = rec;
+    const float two = 2;
+    std::memcpy(r.data() + ref_at + 4, &two, 4);  // R(0, 0)
+    EXPECT_EQ(refused(r), "place transform is not rigid");
+  }
+  const std::size_t first_patch = ref_at + bundle::kPatchRefBytes;
+  {
+    auto r = rec;
+    r[first_patch + 16] = 0;
+    EXPECT_EQ(refused(r), "patch entry: bad cell counts");
+    r = rec;
+    r[r.size() - patch_entry_bytes(256) + 17] = 16;  // the last one 8 x 16: the entries no longer fill the record
+    EXPECT_EQ(refused(r), "record size does not match its landmark counts");
+    r = rec;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::memcpy(r.data() + first_patch + 24, &nan, 4);  // bias
+    EXPECT_EQ(refused(r), "a patch detector scale or bias that is not finite");
+    r = rec;
+    r.resize(r.size() - 1);
+    EXPECT_EQ(refused(r), "patch entry cut short");
+  }
+  EXPECT_FALSE(bundle::decode_record_patches(rec.data(), rec.size(), patches.data(), 3, np, why));
+  EXPECT_STREQ(why, "place has more patch detectors than the cache slot holds");
+}
+
+TEST(ExportBundle, CarriesTheHostMapsPatchBanksAndReferences) {
+  const std::string db_path = temp_path("host") + ".db", out = temp_path("exported");
+  std::vector<std::int64_t> ids;
+  {
+    MapDb db;
+    ASSERT_TRUE(db.open(db_path, true).ok);
+    ASSERT_TRUE(db.set_meta("calib_hash", "1234abcd5678ef00").ok);
+    std::int64_t exp = 0;
+    ASSERT_TRUE(db.begin_experience("e", "day", "test", exp).ok);
+    for (int i = 0; i < 25; ++i) {
+      std::int64_t id = 0;
+      ASSERT_TRUE(db.add_node(exp, i, i * 0.1, id).ok);
+      ASSERT_TRUE(db.put_landmarks(id, node_landmarks(std::uint32_t(i), 30)).ok);
+      if (!ids.empty()) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.translation().x() = 1;
+        ASSERT_TRUE(db.add_edge(ids.back(), id, EdgeKind::Odometry, T, Eigen::Matrix<double, 6, 6>::Identity()).ok);
+      }
+      ids.push_back(id);
+    }
+    // Places at 0, 10 and 20; 20 references itself explicitly, 0 and 10 not at all; node 24 no place.
+    for (int p : {0, 10, 20}) ASSERT_TRUE(db.put_patch_bank(ids[std::size_t(p)], place_patches(std::uint32_t(p), 3 + p / 10)).ok);
+    for (int i = 1; i < 24; ++i) {
+      if (i == 10) continue;
+      const int p = i < 5 ? 0 : i < 15 ? 10 : 20;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translation().x() = p - i;
+      T.linear() = Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      ASSERT_TRUE(db.put_patch_ref(ids[std::size_t(i)], ids[std::size_t(p)], T).ok);
+    }
+    ASSERT_TRUE(db.commit_experience().ok);
+  }
+  MapDb db;
+  ASSERT_TRUE(db.open(db_path, false).ok);
+  ExportReport rep;
+  const Result r = export_bundle(db, out, rep);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(rep.patch_detectors, 3u + 4u + 5u);
+  EXPECT_EQ(rep.patch_places, 3u);
+  MapBundle b({32, 64, 64, 4, 8});
+  ASSERT_TRUE(b.open(out.c_str(), kCalib).ok());
+  EXPECT_EQ(b.header().patch_count, 12u);
+  EXPECT_EQ(b.header().patch_place_count, 3u);
+  EXPECT_EQ(b.header().max_node_patches, 5u);
+  ASSERT_TRUE(b.verify_records().ok());
+  ASSERT_TRUE(b.prefetch(12, Eigen::Isometry3d::Identity(), 30.0).ok());
+  for (std::uint32_t i = 0; i < 25; ++i) {
+    const CachedNode* c = b.node(i);
+    ASSERT_NE(c, nullptr) << i;
+    if (i == 24) {
+      EXPECT_EQ(c->patch_place, bundle::kNoPlace);
+      continue;
+    }
+    const std::uint32_t p = i < 5 ? 0 : i < 15 ? 10 : 20;
+    ASSERT_EQ(c->patch_place, p) << i;  // bundle indices, in node id order
+    expect_same_patches(c->patches, c->patch_count, place_patches(p, 3 + int(p) / 10));
+    if (i == 0 || i == 10) {
+      EXPECT_TRUE(c->T_node_place.isIdentity(0)) << "a place is its own place";
+      continue;
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation().x() = double(p) - double(i);
+    T.linear() = Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    EXPECT_EQ(c->T_node_place, T.matrix().topRows<3>().cast<float>()) << i;
+  }
+  // A reference to a node without a bank (written behind MapDb's back) fails the export, named.
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db_path.c_str(), &raw), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, ("UPDATE patch_refs SET place = " + std::to_string(ids[3]) + " WHERE node = " +
+                                 std::to_string(ids[4])).c_str(), nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  const Result bad = export_bundle(db, out + ".2", rep);
+  EXPECT_FALSE(bad.ok);
+  EXPECT_NE(bad.message.find("which holds no patch bank"), std::string::npos) << bad.message;
+  EXPECT_FALSE(std::filesystem::exists(out + ".2"));
+  for (const std::string& f : {db_path, db_path + "-wal", db_path + "-shm", out}) std::filesystem::remove(f);
 }

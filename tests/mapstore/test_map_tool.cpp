@@ -102,7 +102,8 @@ TEST(MapTool, BuildsAnExperiencePerLogAndVerifies) {
   const std::size_t got = std::fread(buf, 1, sizeof buf - 1, p);
   EXPECT_EQ(pclose(p), 0);
   const std::string json(buf, got);
-  for (const char* key : {"\"experiences\": 1", "\"nodes\"", "\"edges\"", "\"landmarks\"", "\"bytes\"", "\"landmarks\": "})
+  for (const char* key : {"\"experiences\": 1", "\"nodes\"", "\"edges\"", "\"landmarks\"", "\"bytes\"", "\"landmarks\": ",
+                          "\"patch_detectors\": ", "\"patch_places\": "})
     EXPECT_NE(json.find(key), std::string::npos) << key << " missing in " << json;
   fs::remove_all(log);
   fs::remove(db);
@@ -194,6 +195,8 @@ TEST(MapTool, ClosesLoopsBetweenConditionsAndExportsABundle) {
   EXPECT_EQ(run(std::string(DUB4_MAP_TOOL) + " verify " + bundle), 0);
   ASSERT_EQ(run_capture(std::string(DUB4_MAP_TOOL) + " info " + bundle + " --json", out), 0);
   EXPECT_NE(out.find("\"loop_closures\": "), std::string::npos) << out;
+  EXPECT_NE(out.find("\"patch_detectors\": "), std::string::npos) << out;
+  EXPECT_NE(out.find("\"patch_places\": "), std::string::npos) << out;
 
   // A log from another camera is refused: named, non-zero exit, the map unchanged.
   const std::string other = render("co", 8, 6);
