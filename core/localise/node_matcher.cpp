@@ -116,6 +116,17 @@ void NodeMatcher::match_global(const LiveFeature* live, int n, const MapLandmark
   }
 }
 
+namespace {
+// Check (iii) over the cues: each cue's inliers count against its own minimum.
+bool enough_inliers(const int (&by_type)[kFeatureTypeCount], int inliers, const NodeMatchConfig& cfg) {
+  const int patch = by_type[int(FeatureType::Patch)];
+  if (patch == 0) return inliers >= cfg.min_inliers;
+  const double share = double(inliers - patch) / std::max(1, cfg.min_inliers) +
+                       double(patch) / std::max(1, cfg.min_patch_inliers);
+  return share >= 1.0;
+}
+}  // namespace
+
 int NodeMatcher::detect_patches(const PatchInput& in, const Eigen::Isometry3d& prior, const NodeMatchConfig& cfg) {
   if (in.acf.empty() || !in.bank || in.count <= 0) return 0;
   const PatchMatchConfig& pc = cfg.patch;
@@ -207,9 +218,10 @@ NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandm
   }
   const int n = build_associations(live, n_live, lms, n_lm);
   out.associations = n;
-  if (n < std::max(cfg.ransac.min_inliers, cfg.solver.min_associations)) return out;
-  bool ok = false;
   RansacConfig ransac = cfg.ransac;
+  if (n_patch > 0) ransac.min_inliers = std::min(ransac.min_inliers, cfg.min_patch_inliers);
+  if (n < std::max(ransac.min_inliers, cfg.solver.min_associations)) return out;
+  bool ok = false;
   for (int t = 0; t < kFeatureTypeCount; ++t) ransac.tolerance_scale[t] = cfg.solver.tolerance_scale[t];
   if (n_patch >= cfg.patch.sample_first && n_patch < n) {  // patches first in assoc_
     ransac.sample_prefix = n_patch;
@@ -227,7 +239,7 @@ NodeMatch NodeMatcher::match(const LiveFeature* live, int n_live, const MapLandm
   else if (s.status != SolveStatus::Converged &&
            (s.status != SolveStatus::MaxIterations || cfg.iteration_limit_fails))
     out.status = MatchStatus::NotConverged;
-  else if (s.inliers < cfg.min_inliers) out.status = MatchStatus::TooFewInliers;
+  else if (!enough_inliers(out.inliers_by_type, s.inliers, cfg)) out.status = MatchStatus::TooFewInliers;
   else if (s.inlier_rms_px > cfg.max_inlier_rms_px) out.status = MatchStatus::HighRms;
   else out.status = MatchStatus::Ok;
   return out;

@@ -56,6 +56,9 @@ struct NodeMatchConfig {
   float window_px = 40;      // around a landmark's predicted position, with a prior
   CueMatchConfig cue[kPointCueCount] = {{64, 0.85f}, {64, 0.85f}, {4000, 0.72f}, {4000, 0.72f}};
   int min_inliers = 25;      // failure check (iii) of §3.2.1
+  // ... for the patch cue, whose detections are few and seldom wrong: check (iii) passes when
+  // point_inliers / min_inliers + patch_inliers / min_patch_inliers >= 1 (with points alone, as before).
+  int min_patch_inliers = 10;
   double max_inlier_rms_px = 1.5;  // failure check (ii)
   bool iteration_limit_fails = true;  // failure check (i): a solve stopped at max_iterations has not converged
   double max_range_m = 60;   // landmarks further than this from the live camera are not tried

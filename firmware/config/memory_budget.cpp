@@ -81,7 +81,9 @@ u64 node_matcher_bytes(const LocaliserConfig& c, u64 width, u64 height) {
   const u64 grid = width && height ? kPointCueCount * grid_cells_bytes(width, height, 32) - (kPointCueCount - 1) * sizeof(int) : 0;
   // Live: cell items, best landmark and distance. Landmarks: best live and distance, associations and
   // mask, then RobustPoseEstimator's mask and selection.
-  return grid + live * 3 * sizeof(int) + lms * (2 * sizeof(int) + 2 * (sizeof(Association) + 1));
+  // Associations hold the patch cue's detections too (max_patches more).
+  const u64 assoc = lms + u64(std::max(c.max_patches, 0));
+  return grid + live * 3 * sizeof(int) + lms * 2 * sizeof(int) + assoc * 2 * (sizeof(Association) + 1);
 }
 
 u64 localiser_bytes(const LocaliserConfig& c, u64 width, u64 height) {
@@ -148,6 +150,9 @@ PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width, int ima
     colour.height = int(h);
     colour.invariance_alpha = 0.5;
     b.cues = PointCues::buffer_bytes(colour, cfg.cues, 3);
+    // FramePipeline's ACF extractor and its channel buffer.
+    if (cfg.pipeline.patches.enabled)
+      b.patches = AcfExtractor::buffer_bytes(int(w), int(h)) + AcfExtractor::output_bytes(int(w), int(h));
   }
   if (!cfg.journal.path.empty()) b.journal = journal_bytes(cfg.journal.capacity);
   b.records = records_bytes(cfg.pod);

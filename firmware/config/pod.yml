@@ -177,6 +177,11 @@ cues:
   surf:
     # SURF: sampling step of the first octave, pixels. [1, 2]
     init_sample: 2
+  patch:
+    # patch cue: run the map's place-dependent patch detectors (when the map has them). true|false
+    enabled: true
+    # patch cue: ACF gradient channels = gain x 255 x normalised magnitude (maps are mined with it). (0, 1000]
+    magnitude_gain: 0.4
   # stereo points further from the vehicle have no depth: a map node does not keep them, metres. (0, 1000]
   max_landmark_range_m: 60
   # 8-bit invariant image = 128 + gain * F (eq. 2.45). (0, 1000]
@@ -195,6 +200,8 @@ localiser:
   max_live: 2700
   # capacity: map landmarks per attempt. [1, 65536]
   max_landmarks: 2700
+  # capacity: patch detectors one attempt runs (the most of a place's bank). [1, 65536]
+  max_patches: 128
   # capacity: path memory edges, loaded and recorded. [1, 67108864]
   max_path_edges: 262144
   # capacity: paths in path memory. [1, 1048576]
@@ -234,6 +241,19 @@ localiser:
     max_inlier_rms_px: 1.5
     # node match: landmarks further from the camera are not tried, metres. (0, 10000]
     max_range_m: 60
+    # node match: check iii counts point inliers / min_inliers + patch inliers / this. [1, 65536]
+    min_patch_inliers: 10
+    patch:
+      # patch cue: lowest detection score that becomes an association. [-100, 100]
+      threshold: -0.5
+      # patch cue: search radius in 1-sigma of the prior's projected uncertainty. (0, 1000]
+      window_sigmas: 3
+      # patch cue: smallest search radius, ACF cells (4 pixels). [0, 64]
+      min_window_cells: 2
+      # patch cue: largest search radius, ACF cells (the miner's aliasing window). [0, 64]
+      max_window_cells: 8
+      # patch cue: with this many patch associations RANSAC samples them first. [1, 65536]
+      sample_first: 6
     ransac:
       # node match RANSAC: inlier reprojection threshold, pixels. (0, 100]
       inlier_threshold_px: 2
@@ -274,6 +294,9 @@ localiser:
       inlier_threshold_px: 3
       # node match pose solve: fewer associations and it is not tried. [3, 65536]
       min_associations: 6
+      tolerance_scale:
+        # joint pose solve: a patch's inlier threshold and RMS share, in multiples of a corner's. (0, 1000]
+        patch: 4
   # check iv: allowed disagreement with VO, metres (plus per metre open loop). (0, 100]
   vo_agreement_m: 0.5
   # check iv: allowed disagreement with VO, degrees. (0, 180]

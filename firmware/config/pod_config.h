@@ -48,6 +48,7 @@ struct PipelineSettings {
   double coast_sigma_m = pipeline::PipelineConfig{}.coast_sigma_m;
   double coast_sigma_deg = pipeline::PipelineConfig{}.coast_sigma_deg;
   bool cue_thread = pipeline::PipelineConfig{}.cue_thread;
+  pipeline::PatchCueConfig patches;  // the patch cue's switch and ACF parameters (cues.patch.*)
 };
 
 struct MapSettings {
@@ -102,9 +103,10 @@ struct PodMemoryBudget {
   std::uint64_t localiser = 0;   // candidate search, ranking, path memory, recent attempts, matchers
   std::uint64_t vo = 0;          // VisualOdometry's per-feature buffers and image planes
   std::uint64_t cues = 0;        // PointCues: the other cues' images, features and SURF extractor
+  std::uint64_t patches = 0;     // the patch cue's ACF extractor and channels (FramePipeline); 0 when off
   std::uint64_t journal = 0;     // PodJournal's experience slots and path rings; 0 without journal.path
   std::uint64_t records = 0;     // the pod's pose ring and latency histogram (pod.pose_records, pod.latency_*)
-  std::uint64_t total() const { return map_cache + map_search + localiser + vo + cues + journal + records; }
+  std::uint64_t total() const { return map_cache + map_search + localiser + vo + cues + patches + journal + records; }
 };
 PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width = 0, int image_height = 0);
 std::uint64_t pod_memory_budget_bytes(const PodConfig& cfg, int image_width = 0, int image_height = 0);

@@ -18,6 +18,16 @@ class FramePipeline::BundleLandmarks final : public NodeLandmarkSource {
     count = c->count;
     return true;
   }
+  bool patches(std::uint32_t node, const PatchLandmark*& bank, std::uint32_t& count,
+               Eigen::Isometry3d& T_node_place) const override {
+    const mapstore::CachedNode* c = b_.node(node);  // patches: its place's bank, when cached
+    if (!c || !c->patches || c->patch_count == 0) return false;
+    bank = c->patches;
+    count = c->patch_count;
+    T_node_place.matrix().topRows<3>() = c->T_node_place.cast<double>();
+    T_node_place.matrix().row(3) << 0, 0, 0, 1;
+    return true;
+  }
 
  private:
   const mapstore::MapBundle& b_;
@@ -38,8 +48,17 @@ FramePipeline::FramePipeline(const StereoCalib& calib, const PipelineConfig& cfg
   if (want_invariant && !cues_.invariant_available())
     std::fprintf(stderr, "dub4: %s camera: the invariant cues (brief-inv, surf-inv) are off\n",
                  cfg.camera_channels == 3 ? "no invariance alpha in the calibration of this" : "monochrome");
-  if (cfg.cue_thread && (cues_.active(FeatureType::BriefInvariant) || cues_.active(FeatureType::SurfInvariant)))
+  if (cfg.patches.enabled) {
+    acf_ = std::make_unique<AcfExtractor>(calib.width, calib.height, cfg.patches.acf);
+    acf_buf_.resize(AcfExtractor::output_bytes(calib.width, calib.height));
+  }
+  invariant_on_thread_ = cues_.active(FeatureType::BriefInvariant) || cues_.active(FeatureType::SurfInvariant);
+  if (cfg.cue_thread && (invariant_on_thread_ || acf_))
     cue_thread_ = std::thread([this] { cue_thread_main(); });
+}
+
+void FramePipeline::compute_acf(ConstImageU8 left) {
+  acf_view_ = patches_on_ ? acf_->compute(left, rgb_channel_order(calib_), acf_buf_.data()) : AcfView{};
 }
 
 FramePipeline::~FramePipeline() {
@@ -54,7 +73,8 @@ void FramePipeline::cue_thread_main() {
   for (;;) {
     go_.acquire();
     if (quit_.load()) return;
-    cues_.extract_invariant(job_left_, job_right_);
+    if (invariant_on_thread_) cues_.extract_invariant(job_left_, job_right_);
+    compute_acf(job_left_);
     done_.release();
   }
 }
@@ -75,6 +95,7 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
     return st;
   }
   runner_ = std::make_unique<runtime::LocalisationRunner>(*loc_, cfg_.pool);
+  patches_on_ = acf_ && bundle_.header().patch_count > 0;
   return st;
 }
 
@@ -109,11 +130,13 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
   }
   out_.map_fault = false;
   if (parallel) {
+    if (!invariant_on_thread_) cues_.extract_invariant(left, right);  // inactive cues: nothing to do
     cues_.extract_gray(left, right, vo_.last_frame());
     done_.acquire();
     cues_.combine();
   } else {
     cues_.extract(left, right, vo_.last_frame());
+    compute_acf(left);
   }
   if (!loc_) return out_;
   const CueFrameView f = cues_.view();
@@ -131,9 +154,10 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
       map_problem_ = st;
     }
   }
+  loc_->set_live_acf(acf_view_);
   out_.loc = runner_->process(out_.motion, out_.motion_cov, f.live, f.count, frame_index,
                               clock.localisation(t_in, out_.vo.features, extra_cues,
-                                                 f.count - cues_.count(FeatureType::BriefGray)),
+                                                 f.count - cues_.count(FeatureType::BriefGray), patches_on_),
                               clock);
   return out_;
 }

@@ -82,8 +82,6 @@ class FramePipeline {
   const PointCues& cues() const { return cues_; }
   // The patch cue runs: enabled, and the map has patches.
   bool patches_active() const { return patches_on_; }
-  // What the constructor allocates for the patch cue (the pod's memory budget).
-  static std::uint64_t patch_buffer_bytes(const StereoCalib& calib, const PatchCueConfig& cfg);
   mapstore::MapBundle& bundle() { return bundle_; }
   Localiser& localiser() { return *loc_; }
   const mapstore::BundleStatus& last_map_problem() const { return map_problem_; }

@@ -39,6 +39,7 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.pipeline.coast_sigma_m = c.pipeline.coast_sigma_m;
   o.pipeline.coast_sigma_deg = c.pipeline.coast_sigma_deg;
   o.pipeline.cue_thread = c.pipeline.cue_thread;
+  o.pipeline.patches = c.pipeline.patches;
   return o;
 }
 

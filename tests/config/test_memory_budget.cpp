@@ -113,10 +113,14 @@ TEST_P(MemoryBudgetOf, EachTermMatchesItsConstructor) {
                "localiser");
   expect_close(b.vo, bytes_allocated_by([&] { return std::make_unique<VisualOdometry>(calib(), cfg.vo); }), "vo");
   expect_close(b.cues, bytes_allocated_by([&] { return std::make_unique<PointCues>(calib(), cfg.cues, 3); }), "cues");
+  expect_close(b.patches, bytes_allocated_by([&] {
+                 return std::make_unique<AcfExtractor>(kWidth, kHeight, cfg.pipeline.patches.acf);
+               }) + AcfExtractor::output_bytes(kWidth, kHeight),
+               "patches");
   expect_close(b.journal,
                bytes_allocated_by([&] { return std::make_unique<journal::PodJournal>(cfg.journal.capacity); }),
                "journal");
-  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.cues + b.journal + b.records);
+  EXPECT_EQ(b.total(), b.map_cache + b.map_search + b.localiser + b.vo + b.cues + b.patches + b.journal + b.records);
   EXPECT_EQ(pod_memory_budget_bytes(cfg, kWidth, kHeight), b.total());
 }
 
