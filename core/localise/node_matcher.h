@@ -34,7 +34,9 @@ struct CueMatchConfig {
 // window around its landmark's projection through the prior, as large as the prior's uncertainty
 // makes that projection; its best score above `threshold` is one association.
 struct PatchMatchConfig {
-  float threshold = -0.5f;    // a low score (< 0, as the thesis): the pose solve rejects what is wrong
+  // A low score (< 0, as the thesis): the training negatives score -1 and below, so anything above is
+  // not clearly a negative; the best position inside the small window is taken, the solve rejects the rest.
+  float threshold = -1.0f;
   float window_sigmas = 3;    // window radius: this many 1-sigma of the projected prior, in cells
   int min_window_cells = 2, max_window_cells = 8;  // the largest is the miner's aliasing window
   // With at least this many patch associations RANSAC draws its first half of samples from them alone

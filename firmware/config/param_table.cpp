@@ -265,7 +265,7 @@ const std::array kParams = {
     Param{"localiser.match.min_patch_inliers", [](C c) -> FieldRef { return &c.localiser.match.min_patch_inliers; },
           "10", kCount16, "node match: check iii counts point inliers / min_inliers + patch inliers / this"},
     Param{"localiser.match.patch.threshold", [](C c) -> FieldRef { return &c.localiser.match.patch.threshold; },
-          "-0.5", {-100, 100}, "patch cue: lowest detection score that becomes an association"},
+          "-1", {-100, 100}, "patch cue: lowest detection score that becomes an association"},
     Param{"localiser.match.patch.window_sigmas", [](C c) -> FieldRef { return &c.localiser.match.patch.window_sigmas; },
           "3", kPositive, "patch cue: search radius in 1-sigma of the prior's projected uncertainty"},
     Param{"localiser.match.patch.min_window_cells",

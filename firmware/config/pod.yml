@@ -245,7 +245,7 @@ localiser:
     min_patch_inliers: 10
     patch:
       # patch cue: lowest detection score that becomes an association. [-100, 100]
-      threshold: -0.5
+      threshold: -1
       # patch cue: search radius in 1-sigma of the prior's projected uncertainty. (0, 1000]
       window_sigmas: 3
       # patch cue: smallest search radius, ACF cells (4 pixels). [0, 64]

@@ -49,6 +49,7 @@ struct Options {
   std::uint64_t reference_experience = 0;
   bool unbounded = false;
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
+  dub4::config::PodConfig config;  // the pod's defaults with every --set applied
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -123,6 +124,9 @@ dub4::cli::Command command(Options& o) {
                      o.unbounded),
            cli::value("--report", "FILE.html", "write the HTML report", o.report),
            dub4::host::cues_flag(o.cues),
+           cli::custom("--set", "NAME=VALUE",
+                       "set one pod parameter (dub4 run --print-config lists them); --cues and the flags above win",
+                       "none", [&o](const std::string& v, std::string& e) { return dub4::config::apply_override(v, o.config, e); }),
            cli::flag("--json", "print the figures as one JSON object on stdout", o.json),
            cli::flag("--timing", "include per-frame latency in the JSON", o.timing)},
           nullptr,
@@ -183,6 +187,7 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
       for (int nr : o.nrs)
       for (const std::string& log : o.logs) {
         dub4::eval::EvalSettings s;
+        s.pod = dub4::pod::options_from_config(o.config);
         s.np = np;
         s.nr = nr;
         s.policy = policy;
@@ -237,6 +242,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
       for (std::size_t j = 0; j < o.logs.size(); ++j) {
         if (i == j) continue;
         dub4::eval::EvalSettings s;
+        s.pod = dub4::pod::options_from_config(o.config);
         s.np = o.nps[0];
         s.nr = o.nrs[0];
         s.policy = o.policies[0];
