@@ -172,7 +172,7 @@ int NodeMatcher::detect_patches(const PatchInput& in, const Eigen::Isometry3d& p
         pcy - radius + d.cells_h > in.acf.cells_h)
       continue;
     const PatchHit hit = detect_patch(in.acf, d, pcx - radius, pcy - radius, pcx + radius, pcy + radius);
-    if (!hit.found || hit.score < pc.threshold) continue;
+    if (!hit.found || hit.score < pc.threshold || hit.score - hit.lowest < pc.min_peak) continue;
     Association a;
     a.uv = Eigen::Vector2d(hit.u, hit.v);
     a.X = X;

@@ -37,6 +37,9 @@ struct PatchMatchConfig {
   // A low score (< 0, as the thesis): the training negatives score -1 and below, so anything above is
   // not clearly a negative; the best position inside the small window is taken, the solve rejects the rest.
   float threshold = -1.0f;
+  // ... and at least this far above the lowest score of its window: a detector whose response is flat
+  // over the window (a blank or saturated image scores its bias everywhere) has found nothing.
+  float min_peak = 0.5f;
   float window_sigmas = 3;    // window radius: this many 1-sigma of the projected prior, in cells
   int min_window_cells = 2, max_window_cells = 8;  // the largest is the miner's aliasing window
   // With at least this many patch associations RANSAC draws its first half of samples from them alone

@@ -230,11 +230,12 @@ PatchHit detect_patch(const AcfView& acf, const PatchDetector& d, int cx0, int c
   const int nx = cx1 - cx0 + 1, ny = cy1 - cy0 + 1;
   const bool store = exclusion > 0 && std::int64_t(nx) * ny <= kMaxStoredPositions;
   std::int32_t stored[kMaxStoredPositions];
-  std::int32_t best = 0;
+  std::int32_t best = 0, low = 0;
   int bx = cx0, by = cy0;
   bool any = false;
   for_each_response(acf, d, W, cx0, cy0, cx1, cy1, [&](int x, int y, std::int32_t s) {
     if (store) stored[(y - cy0) * nx + (x - cx0)] = s;
+    low = any ? std::min(low, s) : s;
     // Row-major order within tiles: ties go to the first position in (y, x) order either way.
     if (!any || s > best || (s == best && (y < by || (y == by && x < bx)))) best = s, bx = x, by = y, any = true;
   });
@@ -243,6 +244,7 @@ PatchHit detect_patch(const AcfView& acf, const PatchDetector& d, int cx0, int c
   auto score_of = [&d](std::int32_t s) { return d.scale * float(s) + d.bias; };
   hit.found = true;
   hit.score = score_of(best);
+  hit.lowest = score_of(low);
   hit.cx = bx;
   hit.cy = by;
 

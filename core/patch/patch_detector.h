@@ -54,6 +54,7 @@ struct PatchHit {
   // of the best position's neighbours: u = 4 * (cx + dx) + width_px / 2 - 0.5 (same for v).
   float u = 0, v = 0;
   float second = -1e30f;  // best score at least `exclusion` cells from the best (aliasing; -1e30: none)
+  float lowest = 0;       // the lowest score of the range: best - lowest is how much of a peak the best is
 };
 
 // Searches top-left cells cx in [cx0, cx1], cy in [cy0, cy1] (clipped so the window stays in the

@@ -266,6 +266,8 @@ const std::array kParams = {
           "10", kCount16, "node match: check iii counts point inliers / min_inliers + patch inliers / this"},
     Param{"localiser.match.patch.threshold", [](C c) -> FieldRef { return &c.localiser.match.patch.threshold; },
           "-1", {-100, 100}, "patch cue: lowest detection score that becomes an association"},
+    Param{"localiser.match.patch.min_peak", [](C c) -> FieldRef { return &c.localiser.match.patch.min_peak; }, "0.5",
+          {0, 100}, "patch cue: a detection must score this far above the lowest score of its window (a flat response is none)"},
     Param{"localiser.match.patch.window_sigmas", [](C c) -> FieldRef { return &c.localiser.match.patch.window_sigmas; },
           "3", kPositive, "patch cue: search radius in 1-sigma of the prior's projected uncertainty"},
     Param{"localiser.match.patch.min_window_cells",

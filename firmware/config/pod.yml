@@ -246,6 +246,8 @@ localiser:
     patch:
       # patch cue: lowest detection score that becomes an association. [-100, 100]
       threshold: -1
+      # patch cue: a detection must score this far above the lowest score of its window (a flat response is none). [0, 100]
+      min_peak: 0.5
       # patch cue: search radius in 1-sigma of the prior's projected uncertainty. (0, 1000]
       window_sigmas: 3
       # patch cue: smallest search radius, ACF cells (4 pixels). [0, 64]

@@ -33,6 +33,7 @@ TEST(PodJournalRun, NoThreadAllocatesWhileTheJournalRecordsAndWritesNewExperienc
   pod::PodOptions o;
   o.map_path = w.bundle;
   o.camera = "log:" + w.night_log;  // a day map does not know the night: every pass is new experience
+  o.pipeline.patches.enabled = false;  // (its patches localise part of the night: points only here)
   o.can = "candump:" + w.dir + "/noalloc.candump";
   o.rate_hz = 0;
   o.mlock = false;
@@ -82,6 +83,7 @@ pod::PodReport drive(const std::string& log, const std::string& journal) {
   // BRIEF on the grayscale image only: with it the pod cannot localise the night against the day map
   // (with every cue it partly can), so each night drive records the whole stretch as a new experience.
   for (int t = 1; t < kPointCueCount; ++t) o.pipeline.cues.enabled[t] = false;
+  o.pipeline.patches.enabled = false;
   pod::PodRuntime pod;
   EXPECT_TRUE(pod.init(o).ok);
   return pod.run();

@@ -256,6 +256,7 @@ TEST(PodRuntime, RecordsNewExperiencesInTheJournalAndTheHostMapTakesThem) {
   remove_journal(journal);  // the world directory outlives test processes: start from no journal
   pod::PodOptions o = options("none");
   o.camera = "log:" + w.night_log;  // the day map does not know the night: the pod must learn it
+  o.pipeline.patches.enabled = false;  // (its patches localise part of the night: points only here)
   o.journal = journal;
   pod::PodRuntime pod;
   ASSERT_TRUE(pod.init(o).ok);
@@ -409,6 +410,7 @@ TEST(PodRuntime, AFullJournalDropsExperiencesWithAWarningAndLocalisationGoesOn) 
   ASSERT_TRUE(w.ok);
   pod::PodOptions o = options("candump:" + w.dir + "/full.candump");
   o.camera = "log:" + w.night_log;
+  o.pipeline.patches.enabled = false;  // points only: the day map does not know the night
   o.journal = w.dir + "/full.journal";
   remove_journal(o.journal);
   o.journal_capacity.max_file_bytes = 48 * 1024;  // room for the schema, not for a night's experience

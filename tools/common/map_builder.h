@@ -38,7 +38,7 @@ std::vector<MapLandmark> frame_landmarks(const CueFrameView& frame);
 struct BuildConfig {
   VoConfig vo;
   PointCueConfig cues;
-  bool patches = false;  // mine patch landmarks (the `patch` cue)
+  bool patches = true;  // mine patch landmarks (the `patch` cue), as the pod's cues.patch.enabled defaults
   PatchStageConfig patch;
 };
 
