@@ -41,7 +41,10 @@ struct PatchMatchConfig {
   // over the window (a blank or saturated image scores its bias everywhere) has found nothing.
   float min_peak = 0.5f;
   float window_sigmas = 3;    // window radius: this many 1-sigma of the projected prior, in cells
-  int min_window_cells = 2, max_window_cells = 8;  // the largest is the miner's aliasing window
+  // Radius bounds in cells. VO's covariance is optimistic (it holds no drift), so the window the
+  // prior's covariance gives is floored at 6 cells (24 px, about 4 ms for 200 detectors, bench_patch);
+  // the largest is the miner's aliasing window.
+  int min_window_cells = 6, max_window_cells = 8;
   // With at least this many patch associations RANSAC draws its first half of samples from them alone
   // (fig. 7.10: the patches' few outliers give a coarse pose that selects the point inliers).
   int sample_first = 6;

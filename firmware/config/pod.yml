@@ -250,8 +250,8 @@ localiser:
       min_peak: 0.5
       # patch cue: search radius in 1-sigma of the prior's projected uncertainty. (0, 1000]
       window_sigmas: 3
-      # patch cue: smallest search radius, ACF cells (4 pixels). [0, 64]
-      min_window_cells: 2
+      # patch cue: smallest search radius, ACF cells of 4 pixels (VO's covariance holds no drift). [0, 64]
+      min_window_cells: 6
       # patch cue: largest search radius, ACF cells (the miner's aliasing window). [0, 64]
       max_window_cells: 8
       # patch cue: with this many patch associations RANSAC samples them first. [1, 65536]
