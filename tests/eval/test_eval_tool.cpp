@@ -84,13 +84,16 @@ TEST(EvalTool, TheExperiencePolicyGrowsTheMapOnAnUnknownCondition) {
   ASSERT_TRUE(w.ok);
   const std::string db = w.dir + "/eval-grow.db";
   std::filesystem::copy_file(w.db, db, std::filesystem::copy_options::overwrite_existing);
+  // The point cues only: the day map's patches localise much of the night (thesis ch. 6, that is what
+  // they are for), and this test needs a condition the map does not know.
+  const std::string points = " --cues brief-gray,brief-inv,surf-gray,surf-inv";
   std::string out;
-  ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + " --lifelong --json", out), 0);
+  ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + points + " --lifelong --json", out), 0);
   const auto at = out.find("\"new_experiences\": ");
   ASSERT_NE(at, std::string::npos) << out;
   EXPECT_GE(std::atoi(out.c_str() + at + 19), 1) << out;
   std::string again;  // the night is now in the map: localising it again needs no new experience
-  ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + " --np 2 --nr 2 --json", again), 0);
+  ASSERT_EQ(run(std::string(DUB4_EVAL_TOOL) + " --map " + db + " --log " + w.night_log + points + " --np 2 --nr 2 --json", again), 0);
   EXPECT_LT(number(again, "p_fail_5m"), number(out, "p_fail_5m")) << again;
   // The new experience joined the graph, so every frame reaches the reference (the first experience)
   // through it and is scored globally.
