@@ -166,8 +166,7 @@ int NodeMatcher::detect_patches(const PatchInput& in, const Eigen::Isometry3d& p
         radius = pc.max_window_cells;
     }
     const PatchDetector& d = lm.detector;
-    const int pcx = int(std::lround((uv.x() + 0.5) / kAcfCell - d.cells_w / 2.0));
-    const int pcy = int(std::lround((uv.y() + 0.5) / kAcfCell - d.cells_h / 2.0));
+    const int pcx = patch_cell_for_centre(uv.x(), d.cells_w), pcy = patch_cell_for_centre(uv.y(), d.cells_h);
     if (pcx + radius < 0 || pcy + radius < 0 || pcx - radius + d.cells_w > in.acf.cells_w ||
         pcy - radius + d.cells_h > in.acf.cells_h)
       continue;

@@ -6,6 +6,7 @@
 // (each landmark is locally unique): one association (u, v) <-> X. Allocation-free.
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 #include "core/patch/acf.h"
@@ -44,6 +45,12 @@ void acf_patch_features(const AcfView& acf, int cx, int cy, int cells_w, int cel
 std::int32_t detector_response(const AcfView& acf, const PatchDetector& d, int cx, int cy);
 inline float detector_score(const AcfView& acf, const PatchDetector& d, int cx, int cy) {
   return d.scale * float(detector_response(acf, d, cx, cy)) + d.bias;
+}
+
+// The top-left cell of a window of `cells` whose centre is at pixel `px` (one axis): the inverse of
+// PatchHit's u = 4 * cx + width_px / 2 - 0.5, rounded to the nearest cell.
+inline int patch_cell_for_centre(double px, int cells) {
+  return int(std::lround((px + 0.5) / kAcfCell - cells / 2.0));
 }
 
 struct PatchHit {

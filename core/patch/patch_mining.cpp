@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/common/splitmix64.h"
+#include "core/vo/stereo_matcher.h"
 
 namespace dub4 {
 
@@ -143,6 +144,10 @@ struct Rows {
     x.insert(x.end(), o.x.begin(), o.x.end());
     y.insert(y.end(), o.y.begin(), o.y.end());
   }
+  void append_row(const Rows& o, int k) {
+    x.insert(x.end(), o.x.begin() + std::ptrdiff_t(k) * dim, o.x.begin() + std::ptrdiff_t(k + 1) * dim);
+    y.push_back(o.y[std::size_t(k)]);
+  }
   int n() const { return int(y.size()); }
 };
 
@@ -202,7 +207,6 @@ struct Observation {
   double u, v;
 };
 
-int cell_of(double px, int cells) { return int(std::lround((px + 0.5) / kAcfCell - cells / 2.0)); }
 
 }  // namespace
 
@@ -288,16 +292,8 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
       // The seed needs only to be good enough to be found again nearby: a share of the pool.
       const int seed_half = std::max(1, cfg_.seed_negatives / 2);
       for (int k = 0; k < std::min(seed_half, pool_place.n()); ++k)
-        if (overlap(pool_windows[std::size_t(k)], s) < 0.1f) {
-          rows.x.insert(rows.x.end(), pool_place.x.begin() + std::ptrdiff_t(k) * dim,
-                        pool_place.x.begin() + std::ptrdiff_t(k + 1) * dim);
-          rows.y.push_back(-1);
-        }
-      for (int k = 0; k < std::min(seed_half, pool_else.n()); ++k) {
-        rows.x.insert(rows.x.end(), pool_else.x.begin() + std::ptrdiff_t(k) * dim,
-                      pool_else.x.begin() + std::ptrdiff_t(k + 1) * dim);
-        rows.y.push_back(-1);
-      }
+        if (overlap(pool_windows[std::size_t(k)], s) < 0.1f) rows.append_row(pool_place, k);
+      for (int k = 0; k < std::min(seed_half, pool_else.n()); ++k) rows.append_row(pool_else, k);
       SvmConfig svm = cfg_.svm;
       svm.seed = seed ^ (std::uint64_t(s.cx) << 32) ^ (std::uint64_t(s.cy) << 16) ^ std::uint64_t(w);
       LinearSvm model = train_linear_svm(rows.x.data(), rows.y.data(), rows.n(), dim, svm);
@@ -320,16 +316,15 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
           return;
         obs.push_back({place, 1, u0 - disparity, v0});
         // Stereo point, in the place's vehicle frame.
-        const double z = calib_.fx * calib_.baseline / disparity;
-        const Eigen::Vector3d pc((u0 - calib_.cx) * z / calib_.fx, (v0 - calib_.cy) * z / calib_.fy, z);
-        X = calib_.T_vehicle_camera * pc;
+        const StereoGeometry g{calib_.fx, calib_.fy, calib_.cx, calib_.cy, calib_.baseline};
+        X = calib_.T_vehicle_camera * triangulate(g, u0, v0, disparity);
         const double range = X.norm();
         if (range < cfg_.min_range_m || range > cfg_.max_range_m) return;
         for (int j : near)
           for (int c = 0; c < 2; ++c) {
             double u, v;
             if (!project(frames[j], c, X, u, v)) continue;
-            const int px = cell_of(u, w), py = cell_of(v, h);
+            const int px = patch_cell_for_centre(u, w), py = patch_cell_for_centre(v, h);
             const PatchHit hit = detect_patch(c ? frames[j].right : frames[j].left, d, px - cfg_.track_cells,
                                               py - cfg_.track_cells, px + cfg_.track_cells, py + cfg_.track_cells);
             if (hit.found) obs.push_back({j, c, hit.u, hit.v});
@@ -364,7 +359,7 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
       for (const Observation& o : obs) {
         const MiningFrame& f = frames[o.frame];
         const AcfView& a = o.camera ? f.right : f.left;
-        const int px = cell_of(o.u, w), py = cell_of(o.v, h);
+        const int px = patch_cell_for_centre(o.u, w), py = patch_cell_for_centre(o.v, h);
         re.add(a, px, py, w, h, +1);
         const int k = cfg_.hard_negative_offset;
         for (int dy = -1; dy <= 1; ++dy)
@@ -373,11 +368,7 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
       }
       re.append(hard);
       for (int k = 0; k < pool_place.n(); ++k)
-        if (overlap(pool_windows[std::size_t(k)], s) < 0.1f) {
-          re.x.insert(re.x.end(), pool_place.x.begin() + std::ptrdiff_t(k) * dim,
-                      pool_place.x.begin() + std::ptrdiff_t(k + 1) * dim);
-          re.y.push_back(-1);
-        }
+        if (overlap(pool_windows[std::size_t(k)], s) < 0.1f) re.append_row(pool_place, k);
       re.append(pool_else);
       model = train_linear_svm(re.x.data(), re.y.data(), re.n(), dim, svm);
       if (model.w.empty()) continue;
@@ -392,7 +383,7 @@ std::vector<PatchLandmark> PatchMiner::mine(ConstImageU8 rgb, ConstImageU8 rgb_r
       for (int j : around) {
         double u, v;
         if (!project(frames[j], 0, X, u, v)) continue;
-        const int px = cell_of(u, w), py = cell_of(v, h);
+        const int px = patch_cell_for_centre(u, w), py = patch_cell_for_centre(v, h);
         if (!inside(frames[j].left, px, py, w, h)) continue;
         const int r = cfg_.alias_cells, tol = cfg_.alias_tolerance_cells;
         const PatchHit hit = detect_patch(frames[j].left, det, px - r, py - r, px + r, py + r, tol + 1);

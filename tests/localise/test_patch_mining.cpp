@@ -178,8 +178,7 @@ TEST(PatchMining, DetectorsFireWhereTheirLandmarksProjectInAnUnseenFrame) {
     const Eigen::Vector3d pc = cam.T_camera_vehicle * (T_live_place * lm.X.head<3>().cast<double>());
     if (pc.z() < 1) continue;
     const double u = t.calib.fx * pc.x() / pc.z() + t.calib.cx, v = t.calib.fy * pc.y() / pc.z() + t.calib.cy;
-    const int cx = int(std::lround((u + 0.5) / 4 - lm.detector.cells_w / 2.0));
-    const int cy = int(std::lround((v + 0.5) / 4 - lm.detector.cells_h / 2.0));
+    const int cx = patch_cell_for_centre(u, lm.detector.cells_w), cy = patch_cell_for_centre(v, lm.detector.cells_h);
     if (cx < 0 || cy < 0 || cx + lm.detector.cells_w > live.cells_w || cy + lm.detector.cells_h > live.cells_h) continue;
     ++visible;
     const PatchHit h = detect_patch(live, lm.detector, cx - 6, cy - 6, cx + 6, cy + 6);

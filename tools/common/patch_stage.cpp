@@ -79,7 +79,6 @@ mapstore::Result mine_patches(mapstore::MapDb& db, hal::RectifyingSource& src, c
   for (std::size_t p0 = 0; p0 < places.size(); p0 += std::size_t(threads)) {
     const std::size_t p1 = std::min(places.size(), p0 + std::size_t(threads));
     std::vector<Job> jobs(p1 - p0);
-    int lowest = n_frames;
     for (std::size_t p = p0; p < p1; ++p) {
       Job& j = jobs[p - p0];
       j.place = places[p];
@@ -115,7 +114,6 @@ mapstore::Result mine_patches(mapstore::MapDb& db, hal::RectifyingSource& src, c
       j.rgb_right.resize(l.size());
       const ImageU8 lv = make_view(j.rgb.data(), c.width, c.height, ch), rv = make_view(j.rgb_right.data(), c.width, c.height, ch);
       if (auto st = src.read_frame(pn.frame, lv, rv); !st) return mapstore::Result::error(st.message);
-      lowest = std::min(lowest, idx.empty() ? pn.frame : idx.front());
     }
     std::vector<std::thread> pool;
     for (std::size_t k = 0; k < jobs.size(); ++k) {
@@ -142,7 +140,6 @@ mapstore::Result mine_patches(mapstore::MapDb& db, hal::RectifyingSource& src, c
     const double next_s = p1 < places.size() ? s[std::size_t(nodes[std::size_t(places[p1])].frame)] - reach - cfg.elsewhere_m - 1 : 1e30;
     for (auto it = cache.begin(); it != cache.end();)
       it = s[std::size_t(it->first)] < next_s ? cache.erase(it) : std::next(it);
-    (void)lowest;
     if (progress) progress("patches", int(p1), int(places.size()));
   }
   // Write the banks, then every node's nearest place (along the experience).
