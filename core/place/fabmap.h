@@ -1,0 +1,93 @@
+#pragma once
+// FAB-MAP place recognition (Cummins & Newman 2008; FAB-MAP 2.0, 2011) over the experience graph's
+// nodes (thesis §4.2, §7.2): every node of every experience is a place, described by the set of
+// vocabulary words its landmarks quantise to. A query (the live frame's words) gets each place's
+// log-likelihood under the generative model: the place's appearance e_q (word q exists there) is
+// inferred from its observation through the detector model p(z | e), and the query's observation is
+// scored through the Chow–Liu tree (each word conditioned on its parent's observation). The
+// new-place term is the same model with the training marginals as the place's appearance (the mean
+// field approximation of an unseen place).
+//
+// FAB-MAP 2.0's inverted index makes the cost grow with the query's words and their postings, not
+// with the whole map: every place starts from the score it would have if it had observed nothing
+// (the same for all places), and only the places posted under the query's words, and under their
+// tree parents, are corrected. Words that neither the query nor the place has observed contribute
+// the same to every place and are left out.
+//
+// PlaceIndexView is read-only over caller-owned arrays (the bundle's mapping or a PlaceIndex);
+// FabMapQuery owns its buffers, allocated at construction, and query() allocates nothing.
+#include <cstdint>
+#include <vector>
+
+#include "core/place/chow_liu.h"
+
+namespace dub4 {
+
+struct PlaceIndexView {
+  std::uint32_t word_count = 0, place_count = 0;
+  const ChowLiuNode* tree = nullptr;      // word_count records
+  // The places' words, sorted and unique per place: place p's are place_words[place_begin[p] ..
+  // place_begin[p + 1]) (place_begin has place_count + 1 entries).
+  const std::uint32_t* place_begin = nullptr;
+  const std::uint32_t* place_words = nullptr;
+  // The inverted index: word w's places, ascending, are word_places[word_begin[w] .. word_begin[w + 1]).
+  const std::uint32_t* word_begin = nullptr;
+  const std::uint32_t* word_places = nullptr;
+};
+
+// Null when the view is consistent (sizes, sortedness, every posting matches a place's word), else why.
+const char* check_place_index(const PlaceIndexView& v);
+
+// The host's index (allocates): built from each place's words (any order, duplicates allowed).
+struct PlaceIndex {
+  std::vector<ChowLiuNode> tree;
+  std::vector<std::uint32_t> place_begin, place_words, word_begin, word_places;
+  std::uint32_t word_count = 0;
+  PlaceIndexView view() const;
+};
+PlaceIndex build_place_index(const std::vector<ChowLiuNode>& tree, std::uint32_t word_count,
+                             const std::vector<std::vector<std::uint32_t>>& place_words);
+
+enum class PlaceModel : std::uint8_t {
+  FabMap,      // Chow–Liu tree: each word conditioned on its parent
+  NaiveBayes,  // the baseline: words independent (the tree's marginals only)
+};
+
+struct FabMapConfig {
+  PlaceModel model = PlaceModel::FabMap;
+  // The detector model: p(z = 1 | e = 1) and p(z = 1 | e = 0) (Cummins & Newman's 0.39 and 0).
+  double p_detect = 0.39, p_false = 0.005;
+  // Prior probability that a query comes from a place not in the map.
+  double p_new_place = 0.1;
+};
+
+struct PlaceCandidate {
+  std::uint32_t place = 0;
+  double log_likelihood = 0;  // log p(Z | L_place), up to a constant shared by all places and the new place
+  double probability = 0;     // posterior p(L_place | Z) among the map's places and the new place
+};
+
+class FabMapQuery {
+ public:
+  // Capacities: places in the largest map, words of the largest vocabulary, words in one query.
+  FabMapQuery(std::uint32_t max_places, std::uint32_t max_vocabulary_words, std::uint32_t max_query_words);
+
+  // words: the query's words (any order, duplicates ignored, ids >= word_count ignored). Writes the
+  // best min(k, places) candidates to out, best first (ties to the lower place id), and the
+  // new-place posterior to *p_new (nullable). Returns how many were written; -1 when the index is
+  // larger than the capacities. Deterministic; allocation-free.
+  int query(const PlaceIndexView& index, const FabMapConfig& cfg, const std::uint32_t* words, int n_words,
+            PlaceCandidate* out, int k, double* p_new = nullptr);
+
+  // What the constructor allocates (the pod's memory budget).
+  static std::size_t buffer_bytes(std::uint32_t max_places, std::uint32_t max_vocabulary_words,
+                                  std::uint32_t max_query_words);
+
+ private:
+  std::vector<double> score_;              // per place, valid where touched_ marks it
+  std::vector<std::uint32_t> touched_, query_;
+  std::vector<std::uint8_t> in_query_, mark_;
+  std::uint32_t max_places_, max_vocabulary_, max_words_;
+};
+
+}  // namespace dub4
