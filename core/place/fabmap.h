@@ -9,10 +9,14 @@
 // field approximation of an unseen place).
 //
 // FAB-MAP 2.0's inverted index makes the cost grow with the query's words and their postings, not
-// with the whole map: every place starts from the score it would have if it had observed nothing
-// (the same for all places), and only the places posted under the query's words, and under their
-// tree parents, are corrected. Words that neither the query nor the place has observed contribute
-// the same to every place and are left out.
+// with the whole map. Log-likelihoods are taken relative to a place that observed nothing (that
+// reference is shared by all places and the new place, so it cancels). Words that neither the query
+// nor the place has observed contribute the same to every place and are left out. Every place then
+// starts from its default, the score it would get from a query that observed nothing: a sum over its
+// own words, which depends on the index and the detector model only and is computed once per index
+// (prepare()). Only the places posted under the query's words, and under the words whose tree parent
+// the query observed (their term changes too), are corrected; every other place keeps its default,
+// and the top-k and the posterior's normaliser reach them through a precomputed order and sum.
 //
 // PlaceIndexView is read-only over caller-owned arrays (the bundle's mapping or a PlaceIndex);
 // FabMapQuery owns its buffers, allocated at construction, and query() allocates nothing.
@@ -61,6 +65,9 @@ struct FabMapConfig {
   double p_new_place = 0.1;
 };
 
+// Null when 0 <= p_false < p_detect < 1 and 0 <= p_new_place < 1, else what is wrong.
+const char* check_fabmap_config(const FabMapConfig& cfg);
+
 struct PlaceCandidate {
   std::uint32_t place = 0;
   double log_likelihood = 0;  // log p(Z | L_place), up to a constant shared by all places and the new place
@@ -74,20 +81,44 @@ class FabMapQuery {
 
   // words: the query's words (any order, duplicates ignored, ids >= word_count ignored). Writes the
   // best min(k, places) candidates to out, best first (ties to the lower place id), and the
-  // new-place posterior to *p_new (nullable). Returns how many were written; -1 when the index is
-  // larger than the capacities. Deterministic; allocation-free.
+  // new-place posterior to *p_new (nullable; 1 for a map without places). Returns how many were
+  // written; -1 when the index is larger than the capacities, the query has more distinct words than
+  // max_query_words, or cfg is invalid (check_fabmap_config). The index must be valid
+  // (check_place_index, once when it is loaded). Deterministic; allocation-free. Calls prepare()
+  // itself when the index or cfg differs from the last one.
   int query(const PlaceIndexView& index, const FabMapConfig& cfg, const std::uint32_t* words, int n_words,
             PlaceCandidate* out, int k, double* p_new = nullptr);
+
+  // Computes what depends on the index and cfg only (per-word terms, per-place defaults and their
+  // order), O(words + postings + places log places), allocation-free; the pod calls it once after
+  // loading so that the first query costs no more than the others. The index is recognised by its
+  // view (pointers and sizes): after rewriting the arrays behind a view in place, call prepare()
+  // again. False when the index is larger than the capacities or cfg is invalid.
+  bool prepare(const PlaceIndexView& index, const FabMapConfig& cfg);
 
   // What the constructor allocates (the pod's memory budget).
   static std::size_t buffer_bytes(std::uint32_t max_places, std::uint32_t max_vocabulary_words,
                                   std::uint32_t max_query_words);
 
  private:
-  std::vector<double> score_;              // per place, valid where touched_ marks it
-  std::vector<std::uint32_t> touched_, query_;
+  // Per place.
+  std::vector<double> score_;       // the corrected score, valid where place_mark_ is set
+  std::vector<double> default_;     // the score of a query that observed nothing
+  std::vector<std::uint32_t> order_, touched_;  // places by default (best first); this query's places
+  std::vector<std::uint8_t> place_mark_;
+  // Per word: terms_[8q + 2z + zp] for z, zp in {0, 1}: [0..4) the correction of a place that
+  // observed q ([0] holds the default's term instead), [4..8) the new place's term.
+  std::vector<double> terms_;
+  std::vector<std::uint32_t> child_begin_, children_, active_;  // the tree's children (CSR); the words to score
   std::vector<std::uint8_t> in_query_, mark_;
+  std::vector<std::uint32_t> query_;
   std::uint32_t max_places_, max_vocabulary_, max_words_;
+  // What prepare() computed for.
+  PlaceIndexView prepared_{};
+  FabMapConfig prepared_cfg_{};
+  bool ready_ = false;
+  double new_default_ = 0;            // the new place's score for a query that observed nothing
+  double default_max_ = 0, default_sum_ = 0;  // max default; sum of exp(default - max) over all places
 };
 
 }  // namespace dub4
