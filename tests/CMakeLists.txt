@@ -42,6 +42,10 @@ target_link_libraries(test_surf PRIVATE dub4_core)
 dub4_test(test_patch patch/test_patch.cpp)
 target_link_libraries(test_patch PRIVATE dub4_core)
 
+# FAB-MAP: vocabulary, Chow-Liu tree, inverted-index query (its own binary: alloc_counter.h).
+dub4_test(test_place place/test_place.cpp)
+target_link_libraries(test_place PRIVATE dub4_core)
+
 dub4_test(test_vo_parts vo/test_stereo_and_alignment.cpp vo/test_vo_kitti.cpp)
 target_link_libraries(test_vo_parts PRIVATE dub4_core dub4_hal dub4_host)
 

@@ -98,7 +98,8 @@ const char* check_place_index(const PlaceIndexView& v) {
 //
 // Detector: p(z = 1 | e = 1) = p_detect, p(z = 1 | e = 0) = p_false. A place that observed word q
 // once (o = 1) or not (o = 0) believes in it with p(e_q = 1 | o) by Bayes, the prior being the
-// word's training marginal p(z_q); the new place (mean field) with the marginal itself.
+// word's training marginal p(z_q); the new place (mean field) with the appearance whose expected
+// observation is that marginal, e = (p(z_q) - p_false) / (p_detect - p_false) clamped to [0, 1].
 // The query's word q scores f(z_q | z_parent, L) = sum_e p(z_q | e_q, z_parent) p(e_q | L), with
 //   p(z_q = s | e_q, z_p) = beta / (alpha + beta), beta = p(z_q = !s) p(z = s | e_q) p(z_q = s | z_p),
 //                                                 alpha = p(z_q = s) p(z = !s | e_q) p(z_q = !s | z_p)
@@ -206,6 +207,7 @@ bool FabMapQuery::prepare(const PlaceIndexView& index, const FabMapConfig& cfg) 
     const double pi = t.p;
     const double a1 = pd * pi / (pd * pi + pf * (1 - pi));
     const double a0 = (1 - pd) * pi / ((1 - pd) * pi + (1 - pf) * (1 - pi));
+    const double a_new = std::clamp((pi - pf) / (pd - pf), 0.0, 1.0);
     double* out = terms_.data() + std::size_t(q) * 8;
     double seen[4], unseen[4], fresh[4];
     for (int z = 0; z < 2; ++z)
@@ -213,7 +215,7 @@ bool FabMapQuery::prepare(const PlaceIndexView& index, const FabMapConfig& cfg) 
         const int i = 2 * z + zp;
         seen[i] = log_term(m, z, zp, a1, pd, pf);
         unseen[i] = log_term(m, z, zp, a0, pd, pf);
-        fresh[i] = log_term(m, z, zp, pi, pd, pf);
+        fresh[i] = log_term(m, z, zp, a_new, pd, pf);
       }
     const double delta = seen[0] - unseen[0];
     out[0] = delta;

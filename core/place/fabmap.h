@@ -6,7 +6,11 @@
 // inferred from its observation through the detector model p(z | e), and the query's observation is
 // scored through the Chow–Liu tree (each word conditioned on its parent's observation). The
 // new-place term is the same model with the training marginals as the place's appearance (the mean
-// field approximation of an unseen place).
+// field approximation of an unseen place): its appearance e_q is the one whose expected observation
+// p_detect e_q + p_false (1 - e_q) equals the word's training frequency p(z_q), clamped to [0, 1].
+// (Taking e_q = p(z_q) itself, as openFABMAP's mean field does, makes the unseen place expect every
+// word p_detect times less often than training saw it, and any map place sharing a few common words
+// beats it: on sampled worlds 48 of 50 unseen places get p_new > 0.9 this way, 1 of 50 that way.)
 //
 // FAB-MAP 2.0's inverted index makes the cost grow with the query's words and their postings, not
 // with the whole map. Log-likelihoods are taken relative to a place that observed nothing (that
