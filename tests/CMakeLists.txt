@@ -53,7 +53,7 @@ dub4_test(test_graph graph/test_graph_search.cpp)
 target_link_libraries(test_graph PRIVATE dub4_core)
 target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
-dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp)
+dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp mapstore/test_vocabulary_file.cpp)
 target_link_libraries(test_mapstore PRIVATE dub4_mapstore SQLite::SQLite3)
 target_include_directories(test_mapstore PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
 
@@ -101,6 +101,9 @@ target_link_libraries(test_global_accuracy PRIVATE dub4_eval_accuracy dub4_mapst
 dub4_test(test_localiser localise/test_localiser.cpp localise/test_experience_policy.cpp)
 target_link_libraries(test_localiser PRIVATE dub4_runtime dub4_core)
 target_include_directories(test_localiser PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
+dub4_test(test_place_recognition localise/test_place_recognition.cpp)
+target_link_libraries(test_place_recognition PRIVATE dub4_runtime dub4_core)
+target_include_directories(test_place_recognition PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
 
 dub4_test(test_pod pod/test_pod_runtime.cpp pod/test_pod_can_decode.cpp)
 target_link_libraries(test_pod PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore)
@@ -143,3 +146,7 @@ add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4)
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)
 target_link_libraries(test_progress PRIVATE dub4_progress)
+
+# dub4-place: precision-recall on hand-made scores, JPEG and image-folder/log inputs.
+dub4_test(test_place_eval place_eval/test_precision_recall.cpp place_eval/test_place_images.cpp)
+target_link_libraries(test_place_eval PRIVATE dub4_place_eval dub4_host)

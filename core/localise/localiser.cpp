@@ -32,7 +32,13 @@ Localiser::Localiser(const MonoCamera& camera, int width, int height, const Loca
       ranker_(memory_, {cfg.max_candidates, cfg.window_T * cfg.max_attempts, 8192}),
       W_(cfg.window_T * cfg.max_attempts),
       Z_(cfg.window_T * cfg.max_attempts),
-      tried_(cfg.max_attempts) {
+      tried_(cfg.max_attempts),
+      query_desc_(cfg.place.enabled ? std::size_t(cfg.max_live) : 0),
+      query_words_(cfg.place.enabled ? std::size_t(cfg.max_live) : 0),
+      found_(cfg.place.enabled ? std::size_t(cfg.max_attempts) : 0),
+      places_(cfg.place.enabled ? std::size_t(cfg.max_attempts) : 0) {
+  if (cfg.place.enabled)
+    fabmap_ = std::make_unique<FabMapQuery>(cfg.max_nodes, cfg.place.max_vocabulary_words, cfg.place.max_query_words);
   ranked_.resize(cfg.max_attempts);
   prior_.resize(cfg.max_attempts);
   slots_.resize(cfg.max_attempts);
@@ -44,6 +50,51 @@ Localiser::Localiser(const MonoCamera& camera, int width, int height, const Loca
 void Localiser::set_map(const GraphView& graph, const NodeLandmarkSource* landmarks) {
   graph_ = graph;
   source_ = landmarks;
+}
+
+void Localiser::set_place_recognition(const VocabularyView& vocabulary, const PlaceIndexView& index) {
+  const bool fits = fabmap_ && vocabulary.word_count <= cfg_.place.max_vocabulary_words &&
+                    index.word_count == vocabulary.word_count && index.place_count <= cfg_.max_nodes;
+  // prepare(): the per-index work is done here, at init, so that no query costs more than the others.
+  const bool ok = fits && fabmap_->prepare(index, cfg_.place.fabmap);
+  vocabulary_ = ok ? vocabulary : VocabularyView{};
+  index_ = ok ? index : PlaceIndexView{};
+}
+
+int Localiser::recognise(const LiveFeature* live, int n_live) {
+  queried_ = false;
+  places_.clear();
+  n_query_words_ = 0;
+  p_new_ = 0;
+  const bool wanted = (state_ == LocaliserState::Uninitialised || state_ == LocaliserState::Lost);
+  if (!wanted || !has_place_recognition() || !source_ || cfg_.place.top_k <= 0) return 0;
+  query_desc_.clear();
+  for (int i = 0; i < n_live; ++i)
+    if (is_surf(live[i].type) && !query_desc_.push_back(live[i].descriptor.surf)) break;
+  query_words_.resize(query_desc_.size());
+  const int n_words = quantise_words(vocabulary_, query_desc_.data(), int(query_desc_.size()), query_words_.data());
+  query_words_.resize(std::size_t(std::max(0, n_words)));
+  n_query_words_ = int(query_words_.size());
+  queried_ = true;
+  if (query_words_.empty()) return 0;
+  const int k = std::min<int>(cfg_.place.top_k, int(found_.capacity()));
+  found_.resize(std::size_t(k));
+  const int got = fabmap_->query(index_, cfg_.place.fabmap, query_words_.data(), int(query_words_.size()), found_.data(), k,
+                                 &p_new_);
+  found_.resize(std::size_t(std::max(0, got)));
+  for (const PlaceCandidate& c : found_)
+    if (c.probability >= cfg_.place.min_probability && c.place < graph_.node_count) places_.push_back(c.place);
+  return int(places_.size());
+}
+
+void Localiser::unseed() {
+  state_ = LocaliserState::Uninitialised;
+  node_ = 0;
+  T_node_robot_.setIdentity();
+  cov_.setZero();
+  open_loop_m_ = 0;
+  fixed_since_seed_ = false;
+  last_matched_ = PathRanker::kNotLocalised;
 }
 
 void Localiser::seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot, const Eigen::Matrix<double, 6, 6>& covariance) {
@@ -61,7 +112,14 @@ int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix
   n_live_ = n_live;
   frame_ = frame;
   n_ranked_ = 0;
-  if (state_ == LocaliserState::Uninitialised || !source_) return 0;
+  if (!queried_) places_.clear();  // recognise() was not called for this frame
+  queried_ = false;
+  if (!source_) return 0;
+  if (state_ == LocaliserState::Uninitialised) {  // no pose at all: only recognised places
+    region_.clear();
+    add_candidates(0);
+    return n_ranked_;
+  }
   T_node_robot_ = T_node_robot_ * T_k_km1.inverse();
   // T_k_node = T_k_km1 * T_km1_node: the old uncertainty moves through the motion, the motion's adds.
   cov_ = propagate_pose_covariance(cov_, T_k_km1, motion_cov);
@@ -85,15 +143,41 @@ int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix
     recent_.summarise(W_, Z_);
     ranked = ranker_.rank(region_, last_matched_, W_, Z_, order_, log_posterior_);
   }
-  if (!ranked && !rank_by_distance(region_, order_)) return 0;
-  n_ranked_ = int(std::min<std::size_t>(order_.size(), cfg_.max_attempts));
-  for (int r = 0; r < n_ranked_; ++r) {
-    const NodePose& c = region_[order_[std::size_t(r)]];
-    ranked_[std::size_t(r)] = c.node;
-    prior_[std::size_t(r)] = c.T_robot_node;
-    slots_[std::size_t(r)] = AttemptSlot{c.node, NodeMatch{}, false, false, false, 0};
-  }
+  if (!ranked && !rank_by_distance(region_, order_)) order_.clear();
+  add_candidates(order_.size());
   return n_ranked_;
+}
+
+// Ranks: the search's n_searched candidates (order_ into region_), interleaved with the recognised
+// places not among them, a recognised place first; at most max_attempts.
+void Localiser::add_candidates(std::size_t n_searched) {
+  std::size_t next_searched = 0, next_place = 0;
+  auto in_region = [&](std::uint32_t node) {
+    for (std::size_t k = 0; k < n_searched; ++k)
+      if (region_[order_[k]].node == node) return true;
+    return false;
+  };
+  n_ranked_ = 0;
+  bool place_turn = true;
+  while (std::uint32_t(n_ranked_) < cfg_.max_attempts && (next_searched < n_searched || next_place < places_.size())) {
+    AttemptSlot slot;
+    const bool take_place = next_place < places_.size() && (place_turn || next_searched >= n_searched);
+    place_turn = !place_turn;
+    if (take_place) {
+      const std::uint32_t node = places_[next_place++];
+      if (in_region(node)) continue;
+      slot.node = node;
+      slot.recognised = true;
+      prior_[std::size_t(n_ranked_)].setIdentity();
+    } else {
+      const NodePose& c = region_[order_[next_searched++]];
+      slot.node = c.node;
+      prior_[std::size_t(n_ranked_)] = c.T_robot_node;
+    }
+    ranked_[std::size_t(n_ranked_)] = slot.node;
+    slots_[std::size_t(n_ranked_)] = slot;
+    ++n_ranked_;
+  }
 }
 
 void Localiser::attempt(int rank, int worker) {
@@ -107,6 +191,11 @@ void Localiser::attempt(int rank, int worker) {
   s.landmarks = count;
   // The stream depends on the frame and the node only: the same whichever worker runs it.
   const std::uint64_t seed = frame_ * 0x9E3779B97F4A7C15ull ^ (std::uint64_t(s.node) + 1) * 0xBF58476D1CE4E5B9ull;
+  if (s.recognised) {  // no prior: the whole frame, points only (patch detectors search near a prediction)
+    s.match = matchers_[std::size_t(worker)]->match(live_, n_live_, lms, int(count), nullptr, cfg_.match, seed, nullptr);
+    s.agrees = s.match.ok() && s.match.inliers >= cfg_.place.min_inliers;
+    return;
+  }
   PatchInput pin;
   const PatchInput* patches = nullptr;
   std::uint32_t n_patches = 0;
@@ -137,7 +226,11 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
   out.state = state_;
   out.node = node_;
   out.T_node_robot = T_node_robot_;
-  if (state_ == LocaliserState::Uninitialised) return out;
+  out.query_words = n_query_words_;
+  out.p_new_place = p_new_;
+  for (int r = 0; r < n_ranked_; ++r) out.places += slots_[std::size_t(r)].recognised ? 1 : 0;
+  const bool uninitialised = state_ == LocaliserState::Uninitialised;
+  if (uninitialised && n_ranked_ == 0) return out;
   attempts_run = std::min(attempts_run, n_ranked_);
   out.candidates = int(region_.size());
   int best = -1;
@@ -151,13 +244,17 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
       continue;
     }
     const bool success = s.match.ok() && s.agrees;
-    tried_.push_back({s.node, success});
+    if (!s.recognised) tried_.push_back({s.node, success});  // W: the search's observations only
     if (!success) continue;
     ++out.successes;
     if (best < 0 || s.match.inliers > slots_[std::size_t(best)].match.inliers) best = r;
   }
-  recent_.push_iteration(tried_.data(), tried_.size());
+  if (!uninitialised) recent_.push_iteration(tried_.data(), tried_.size());
   if (best < 0) {
+    if (uninitialised) {
+      if (attempts_run > 0) out.best_failure = slots_[0].match.status;
+      return out;
+    }
     if (attempts_run > 0) out.best_failure = slots_[0].match.status;
     state_ = open_loop_m_ > cfg_.lost_after_m ? LocaliserState::Lost : LocaliserState::Coasting;
     out.state = state_;
@@ -166,6 +263,7 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
     return out;
   }
   const AttemptSlot& s = slots_[std::size_t(best)];
+  out.relocalised = s.recognised;
   node_ = last_matched_ = s.node;
   fixed_since_seed_ = true;
   T_node_robot_ = s.match.T_live_node.inverse();

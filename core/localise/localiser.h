@@ -23,6 +23,8 @@
 #include "core/localise/path_memory.h"
 #include "core/localise/ranking.h"
 #include "core/localise/recent_attempts.h"
+#include "core/place/fabmap.h"
+#include "core/place/vocabulary.h"
 
 namespace dub4 {
 
@@ -42,6 +44,22 @@ class NodeLandmarkSource {
 };
 
 enum class RankingPolicy : std::uint8_t { Distance, Path };
+
+// Place recognition (thesis §4.2, §7.2): with no start pose, or once LOST, the live frame's SURF
+// words are looked up in FAB-MAP over every node of the map, and the top_k places are verified by
+// pose estimation with no prior (descriptor matching over the whole frame, P3P-RANSAC, Gauss-Newton).
+// While lost the search around the dead-reckoned pose goes on: the ranks alternate between the two,
+// a recognised place first. A fix from a recognised place has no VO account to agree with (check iv),
+// so it must pass check (iii) with min_inliers instead of match.min_inliers.
+struct PlaceRecognitionConfig {
+  bool enabled = true;
+  int top_k = 4;                         // recognised places verified per frame (at most max_attempts)
+  int min_inliers = 40;
+  double min_probability = 0;            // a place's FAB-MAP posterior must reach this to be tried
+  std::uint32_t max_vocabulary_words = 1 << 16;  // capacities of the query's buffers
+  std::uint32_t max_query_words = 4096;
+  FabMapConfig fabmap;
+};
 const char* ranking_policy_name(RankingPolicy p);
 
 struct LocaliserConfig {
@@ -58,6 +76,7 @@ struct LocaliserConfig {
   RankingPolicy policy = RankingPolicy::Path;
   std::uint32_t window_T = 20;           // iterations remembered in W (§5.5.3)
   NodeMatchConfig match;
+  PlaceRecognitionConfig place;
   // Check (iv): a localisation must agree with where VO says the robot went since the last one,
   // within base + per_metre * open-loop distance.
   double vo_agreement_m = 0.5, vo_agreement_deg = 3, vo_agreement_per_m = 0.05;
@@ -74,6 +93,7 @@ struct AttemptSlot {
   bool available = false;       // the node's landmarks could be read (false: not cached; no observation)
   std::uint32_t landmarks = 0;  // how many it has (what the attempt cost)
   std::uint32_t patches = 0;    // detectors run (ditto)
+  bool recognised = false;      // a place recognition candidate: matched with no prior
 };
 
 struct LocaliserOutput {
@@ -90,6 +110,10 @@ struct LocaliserOutput {
   double open_loop_m = 0;                 // driven since the last localisation
   double inlier_rms_px = 0;
   MatchStatus best_failure = MatchStatus::TooFewAssociations;  // of the best-ranked attempt, when none succeeded
+  bool relocalised = false;               // the fix came from a recognised place (no prior)
+  int places = 0;                         // recognised places among this frame's candidates
+  int query_words = 0;                    // words of the place-recognition query (0: no query)
+  double p_new_place = 0;                 // its new-place posterior
 };
 
 class Localiser {
@@ -97,13 +121,27 @@ class Localiser {
   Localiser(const MonoCamera& camera, int image_width, int image_height, const LocaliserConfig& cfg);
 
   void set_map(const GraphView& graph, const NodeLandmarkSource* landmarks);
+  // The map's vocabulary and place index (place id = node index); without them (the default) there is
+  // no place recognition: the localiser starts only from seed().
+  void set_place_recognition(const VocabularyView& vocabulary, const PlaceIndexView& index);
+  bool has_place_recognition() const { return !vocabulary_.empty() && index_.place_count > 0; }
   PathMemory& path_memory() { return memory_; }
   const LocaliserConfig& config() const { return cfg_; }
   // Where the robot starts: on `node`, at T_node_robot (the configured start, or place recognition),
   // with that prior's covariance.
   void seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot,
             const Eigen::Matrix<double, 6, 6>& covariance = Eigen::Matrix<double, 6, 6>::Zero());
+  // No pose at all (the state before any seed): only place recognition can start localisation.
+  void unseed();
 
+  // Before begin_frame, when place recognition is wanted (no seed yet, or LOST): quantises the live
+  // SURF features and queries FAB-MAP. Returns how many places will be tried this frame (the caller
+  // loads their landmarks: place_candidates()); 0 when no query is wanted or possible.
+  int recognise(const LiveFeature* live, int n_live);
+  const std::uint32_t* place_candidates() const { return places_.data(); }
+  int place_candidate_count() const { return int(places_.size()); }
+  // SURF descriptors recognise() quantised for this frame's query (0: no query): what it cost.
+  int last_query_descriptors() const { return queried_ ? int(query_desc_.size()) : 0; }
   // T_k_km1: the motion since the previous frame (VO's, or a constant-velocity guess when VO failed),
   // motion_cov its covariance (Delta coordinates of T_k_km1); live: this frame's features.
   // Returns the number of ranked candidates available for attempts.
@@ -124,6 +162,8 @@ class Localiser {
   int live_count() const { return n_live_; }
 
  private:
+  void add_candidates(std::size_t n_searched);
+
   LocaliserConfig cfg_;
   GraphView graph_{};
   const NodeLandmarkSource* source_ = nullptr;
@@ -140,6 +180,16 @@ class Localiser {
   BoundedVector<std::uint32_t> W_;
   BoundedVector<std::uint8_t> Z_;
   BoundedVector<Attempt> tried_;
+  // Place recognition.
+  VocabularyView vocabulary_{};
+  PlaceIndexView index_{};
+  std::unique_ptr<FabMapQuery> fabmap_;
+  BoundedVector<SurfDescriptor> query_desc_;
+  BoundedVector<std::uint32_t> query_words_;
+  BoundedVector<PlaceCandidate> found_;
+  BoundedVector<std::uint32_t> places_;  // this frame's recognised places, best first
+  int n_query_words_ = 0;
+  double p_new_ = 0;
   // State.
   LocaliserState state_ = LocaliserState::Uninitialised;
   std::uint32_t node_ = 0;                                     // the pose's reference: nearest node
@@ -148,6 +198,7 @@ class Localiser {
   Eigen::Matrix<double, 6, 6> cov_ = Eigen::Matrix<double, 6, 6>::Zero();
   double open_loop_m_ = 0;
   bool fixed_since_seed_ = false;  // a localisation since seed(): check (iv) has a reference
+  bool queried_ = false;           // recognise() ran a query for this frame
   const LiveFeature* live_ = nullptr;
   AcfView acf_;
   int n_live_ = 0, n_ranked_ = 0;

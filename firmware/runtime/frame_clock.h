@@ -27,6 +27,10 @@ struct CostModel {
   double attempt_us = 0, attempt_per_live_us = 0.4, attempt_per_landmark_us = 0.75;
   // The patch cue: the live frame's ACF channels, and each detector an attempt runs in its window.
   double acf_us = 2500, attempt_per_patch_us = 15;
+  // Place recognition (no pose, or lost): quantising the live SURF descriptors and the FAB-MAP query;
+  // an attempt with no prior matches over the whole frame.
+  double place_query_us = 1000, place_per_descriptor_us = 1.5;
+  double attempt_global_us = 2000;
 };
 
 class FrameClock {
@@ -43,17 +47,20 @@ class FrameClock {
   // The deadline for the localisation rounds of a frame that came in at t_in (wall) and whose VO saw
   // vo_features features, after `cues` more point cues gave cue_features features (virtual: VO and the
   // cues are charged their modelled cost first).
-  // acf: the patch cue's channels were computed too.
-  Deadline localisation(Clock::time_point t_in, int vo_features, int cues = 0, int cue_features = 0, bool acf = false) const {
+  // acf: the patch cue's channels were computed too; place_descriptors: a place-recognition query
+  // quantised this many descriptors (0: no query).
+  Deadline localisation(Clock::time_point t_in, int vo_features, int cues = 0, int cue_features = 0, bool acf = false,
+                        int place_descriptors = 0) const {
     if (!virtual_) return Deadline(t_in + std::chrono::duration_cast<Clock::duration>(usable()));
     const Micros vo = cost(model_.vo_us + model_.vo_per_feature_us * std::max(0, vo_features) +
                            model_.cue_us * std::max(0, cues) + model_.cue_per_feature_us * std::max(0, cue_features) +
-                           (acf ? model_.acf_us : 0.0));
+                           (acf ? model_.acf_us : 0.0) +
+                           (place_descriptors > 0 ? model_.place_query_us + model_.place_per_descriptor_us * place_descriptors : 0.0));
     return Deadline::virtual_budget(std::max(Micros{0}, usable() - vo));
   }
   // What one attempt is charged on the virtual clock (the wall clock times attempts instead).
-  Micros attempt_cost(int n_live, int n_landmarks, int n_patches = 0) const {
-    return cost(model_.attempt_us + model_.attempt_per_live_us * std::max(0, n_live) +
+  Micros attempt_cost(int n_live, int n_landmarks, int n_patches = 0, bool global = false) const {
+    return cost(model_.attempt_us + (global ? model_.attempt_global_us : 0.0) + model_.attempt_per_live_us * std::max(0, n_live) +
                 model_.attempt_per_landmark_us * std::max(0, n_landmarks) +
                 model_.attempt_per_patch_us * std::max(0, n_patches));
   }

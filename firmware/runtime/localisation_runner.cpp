@@ -11,7 +11,7 @@ Micros LocalisationRunner::run_attempt(int rank, int worker, void* ctx) noexcept
   self->loc_.attempt(rank, worker);
   // Modelled from what the attempt matched, never timed: virtual rounds are the same on every run.
   return self->clock_->attempt_cost(self->loc_.live_count(), int(self->loc_.slot(rank).landmarks),
-                                    int(self->loc_.slot(rank).patches));
+                                    int(self->loc_.slot(rank).patches), self->loc_.slot(rank).recognised);
 }
 
 // Stop after a round that already localised: later rounds hold worse-ranked candidates (fig. 5.2).

@@ -4,6 +4,8 @@
 // frame anywhere sees the same points through the left camera with pixel noise and a few flipped
 // descriptor bits. `condition` scrambles descriptors: a node whose experience's condition differs
 // from the live one's shares no descriptors with it.
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -21,6 +23,8 @@ struct LandmarkWorld {
   SyntheticGraph graph;
   std::vector<Eigen::Vector3d> points;  // world
   std::vector<Descriptor256> descriptors;
+  std::vector<SurfDescriptor> surf;     // each point's SURF descriptor (type SurfGray worlds)
+  FeatureType type = FeatureType::BriefGray;
   std::vector<std::vector<MapLandmark>> node_landmarks;
   std::vector<int> node_condition;
 
@@ -32,8 +36,27 @@ struct LandmarkWorld {
     return out;
   }
 
+  // A point's SURF descriptor: one of 400 appearances (so that a vocabulary has words to find), each
+  // a random int8 direction, with a little variation of its own; another condition draws it afresh.
+  static SurfDescriptor surf_of(std::uint64_t point, int condition) {
+    std::mt19937_64 rng((point % 400) * 1000003u + std::uint64_t(condition) * 7919u + 17);
+    std::normal_distribution<double> g(0, 1);
+    double v[64], n2 = 0;
+    for (double& x : v) {
+      x = g(rng);
+      n2 += x * x;
+    }
+    std::mt19937_64 own(point * 31u + 5);
+    SurfDescriptor d;
+    for (int i = 0; i < 64; ++i)
+      d.v[std::size_t(i)] = std::int8_t(std::clamp(std::lround(127 * v[i] / std::sqrt(n2)) + long(own() % 17) - 8, -127L, 127L));
+    return d;
+  }
+
   // experiences traverses of a length_m loop; experience e is seen in condition conditions[e].
-  LandmarkWorld(int experiences, int length_m, const std::vector<int>& conditions) {
+  // type: BriefGray, or SurfGray (descriptors from surf_of).
+  LandmarkWorld(int experiences, int length_m, const std::vector<int>& conditions, FeatureType t = FeatureType::BriefGray) {
+    type = t;
     graph = make_synthetic_graph(experiences, length_m, 10);
     std::mt19937_64 rng(99);
     const double R = length_m / (2 * M_PI);
@@ -44,6 +67,7 @@ struct LandmarkWorld {
       Descriptor256 d;
       for (auto& w : d.bits) w = rng();
       descriptors.push_back(d);
+      surf.push_back(surf_of(std::uint64_t(k), 0));
     }
     const MonoCamera cam = world_camera();
     for (std::size_t n = 0; n < graph.T_world_node.size(); ++n) {
@@ -56,8 +80,12 @@ struct LandmarkWorld {
         if (p.norm() > 45 || !project_to_image(cam, cam.T_camera_vehicle * p, uv) || uv.x() < 0 || uv.y() < 0 ||
             uv.x() >= 640 || uv.y() >= 480)
           continue;
-        lms.push_back({Eigen::Vector4f(float(p.x()), float(p.y()), float(p.z()), 1.f), FeatureType::BriefGray,
-                       scrambled(descriptors[k], cond)});
+        if (type == FeatureType::SurfGray)
+          lms.push_back({Eigen::Vector4f(float(p.x()), float(p.y()), float(p.z()), 1.f), type,
+                         cond == 0 ? surf[k] : surf_of(k, cond)});
+        else
+          lms.push_back({Eigen::Vector4f(float(p.x()), float(p.y()), float(p.z()), 1.f), FeatureType::BriefGray,
+                         scrambled(descriptors[k], cond)});
       }
       node_landmarks.push_back(std::move(lms));
     }
@@ -77,8 +105,17 @@ struct LandmarkWorld {
         continue;
       LiveFeature f;
       f.uv = Eigen::Vector2f(float(uv.x() + px(rng)), float(uv.y() + px(rng)));
-      f.descriptor = scrambled(descriptors[k], condition);
-      for (int b = 0; b < 5; ++b) f.descriptor.brief.bits[rng() % 4] ^= 1ull << (rng() % 64);
+      if (type == FeatureType::SurfGray) {
+        f.type = type;
+        f.descriptor = condition == 0 ? surf[k] : surf_of(k, condition);
+        for (int b = 0; b < 4; ++b) {
+          auto& x = f.descriptor.surf.v[rng() % 64];
+          x = std::int8_t(std::clamp(int(x) + int(rng() % 5) - 2, -127, 127));
+        }
+      } else {
+        f.descriptor = scrambled(descriptors[k], condition);
+        for (int b = 0; b < 5; ++b) f.descriptor.brief.bits[rng() % 4] ^= 1ull << (rng() % 64);
+      }
       out.push_back(f);
     }
     return out;
