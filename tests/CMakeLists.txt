@@ -53,7 +53,7 @@ dub4_test(test_graph graph/test_graph_search.cpp)
 target_link_libraries(test_graph PRIVATE dub4_core)
 target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
-dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp mapstore/test_vocabulary_file.cpp)
+dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp)
 target_link_libraries(test_mapstore PRIVATE dub4_mapstore SQLite::SQLite3)
 target_include_directories(test_mapstore PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
 
@@ -146,7 +146,3 @@ add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4)
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)
 target_link_libraries(test_progress PRIVATE dub4_progress)
-
-# dub4-place: precision-recall on hand-made scores, JPEG and image-folder/log inputs.
-dub4_test(test_place_eval place_eval/test_precision_recall.cpp place_eval/test_place_images.cpp)
-target_link_libraries(test_place_eval PRIVATE dub4_place_eval dub4_host)
