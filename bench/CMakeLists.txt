@@ -90,3 +90,7 @@ endif()
 # ACF channels and patch detection per candidate node (issue 12).
 add_executable(bench_patch bench_patch.cpp)
 target_link_libraries(bench_patch PRIVATE dub4_core dub4_hal dub4_host dub4_warnings)
+
+# FAB-MAP (issue 13): query time on 10 000 places, Chow-Liu, vocabulary training, quantisation.
+add_executable(bench_place bench_place.cpp)
+target_link_libraries(bench_place PRIVATE dub4_core dub4_warnings)

@@ -297,7 +297,13 @@ int FabMapQuery::query(const PlaceIndexView& index, const FabMapConfig& cfg, con
           active_[na++] = children_[c];
         }
 
-  // Corrections through the inverted index.
+  // Corrections through the inverted index. When the postings to visit outnumber the places (common
+  // words: most places get touched anyway), every place is scored densely: no touched bookkeeping
+  // per posting, and the scans below run over all places, which costs less than the postings did.
+  std::size_t visits = 0;
+  for (std::uint32_t i = 0; i < na; ++i) visits += index.word_begin[active_[i] + 1] - index.word_begin[active_[i]];
+  const bool dense = visits >= P;
+  if (dense) std::copy(default_.begin(), default_.begin() + P, score_.begin());
   double new_ll = new_default_;
   std::uint32_t nt = 0;
   for (std::uint32_t i = 0; i < na; ++i) {
@@ -307,8 +313,14 @@ int FabMapQuery::query(const PlaceIndexView& index, const FabMapConfig& cfg, con
     const double* t = terms_.data() + std::size_t(q) * 8;
     new_ll += t[4 + 2 * z + zp] - t[4];
     const double c = t[2 * z + zp];
-    for (std::uint32_t j = index.word_begin[q]; j < index.word_begin[q + 1]; ++j) {
-      const std::uint32_t p = index.word_places[j];
+    const std::uint32_t* b = index.word_places + index.word_begin[q];
+    const std::uint32_t* e = index.word_places + index.word_begin[q + 1];
+    if (dense) {
+      for (; b != e; ++b) score_[*b] += c;
+      continue;
+    }
+    for (; b != e; ++b) {
+      const std::uint32_t p = *b;
       if (!place_mark_[p]) {
         place_mark_[p] = 1;
         touched_[nt++] = p;
@@ -317,9 +329,11 @@ int FabMapQuery::query(const PlaceIndexView& index, const FabMapConfig& cfg, con
       score_[p] += c;
     }
   }
+  const std::uint32_t scored = dense ? P : nt;
+  const auto scored_place = [&](std::uint32_t i) { return dense ? i : touched_[i]; };
 
-  // Top-k: a heap in out (its front the worst kept), first over the corrected places, then over the
-  // others in default order until one cannot enter.
+  // Top-k: a heap in out (its front the worst kept), first over the scored places, then (sparse) over
+  // the others in default order until one cannot enter.
   const int m = P == 0 ? 0 : int(std::min<std::uint32_t>(std::uint32_t(std::max(k, 0)), P));
   int kept = 0;
   const auto offer = [&](const PlaceCandidate& c) {
@@ -334,19 +348,21 @@ int FabMapQuery::query(const PlaceIndexView& index, const FabMapConfig& cfg, con
     std::push_heap(out, out + kept, better);
     return true;
   };
-  double touched_max = -std::numeric_limits<double>::infinity(), touched_default_sum = 0;
-  for (std::uint32_t i = 0; i < nt; ++i) {
-    const std::uint32_t p = touched_[i];
-    touched_max = std::max(touched_max, score_[p]);
-    touched_default_sum += std::exp(default_[p] - default_max_);
+  double scored_max = -std::numeric_limits<double>::infinity(), touched_default_sum = 0;
+  for (std::uint32_t i = 0; i < scored; ++i) {
+    const std::uint32_t p = scored_place(i);
+    scored_max = std::max(scored_max, score_[p]);
     offer({p, score_[p], 0});
   }
-  if (m > 0)
-    for (std::uint32_t i = 0; i < P; ++i) {
-      const std::uint32_t p = order_[i];
-      if (place_mark_[p]) continue;
-      if (!offer({p, default_[p], 0})) break;
-    }
+  if (!dense) {
+    for (std::uint32_t i = 0; i < nt; ++i) touched_default_sum += std::exp(default_[touched_[i]] - default_max_);
+    if (m > 0)
+      for (std::uint32_t i = 0; i < P; ++i) {
+        const std::uint32_t p = order_[i];
+        if (place_mark_[p]) continue;
+        if (!offer({p, default_[p], 0})) break;
+      }
+  }
   std::sort_heap(out, out + kept, better);
 
   // The posterior over the map's places (uniform prior 1 - p_new_place) and the new place.
@@ -354,11 +370,13 @@ int FabMapQuery::query(const PlaceIndexView& index, const FabMapConfig& cfg, con
   if (P > 0) {
     const double lp_place = std::log((1 - cfg.p_new_place) / double(P));
     const double lp_new = cfg.p_new_place > 0 ? std::log(cfg.p_new_place) : -std::numeric_limits<double>::infinity();
-    const double untouched = nt == P ? 0.0 : std::max(0.0, default_sum_ - touched_default_sum);
-    double top = std::max(touched_max, untouched > 0 ? default_max_ : touched_max) + lp_place;
+    // The places never scored (sparse only) all sit at their defaults: their sum is the precomputed
+    // sum of every default less the scored ones'.
+    const double untouched = scored == P ? 0.0 : std::max(0.0, default_sum_ - touched_default_sum);
+    double top = std::max(scored_max, untouched > 0 ? default_max_ : scored_max) + lp_place;
     if (cfg.p_new_place > 0) top = std::max(top, new_ll + lp_new);
     double sum = 0;
-    for (std::uint32_t i = 0; i < nt; ++i) sum += std::exp(score_[touched_[i]] + lp_place - top);
+    for (std::uint32_t i = 0; i < scored; ++i) sum += std::exp(score_[scored_place(i)] + lp_place - top);
     if (untouched > 0) sum += untouched * std::exp(default_max_ + lp_place - top);
     if (cfg.p_new_place > 0) sum += std::exp(new_ll + lp_new - top);
     const double log_norm = top + std::log(sum);

@@ -577,6 +577,51 @@ TEST(FabMap, InvertedIndexEqualsTheExhaustiveModel) {
   expect_matches_exhaustive(w, FabMapConfig{}, all, fm, "all words");
 }
 
+// Whether query() scores this query densely (postings of its words and their tree children >= places)
+// or through the touched list: the rule fabmap.cpp uses, here only to make sure both paths are tested.
+bool scored_densely(const World& w, const FabMapConfig& cfg, const std::vector<std::uint32_t>& query) {
+  std::set<std::uint32_t> s;
+  for (std::uint32_t q : query)
+    if (q < w.W) s.insert(q);
+  if (cfg.model == PlaceModel::FabMap)
+    for (std::uint32_t c = 0; c < w.W; ++c)
+      if (w.tree[c].parent != c && s.count(w.tree[c].parent)) s.insert(c);
+  std::size_t visits = 0;
+  for (std::uint32_t q : s) visits += w.index.word_begin[q + 1] - w.index.word_begin[q];
+  return visits >= w.places.size();
+}
+
+TEST(FabMap, InvertedIndexEqualsTheExhaustiveModelOnSparseAndDenseQueries) {
+  // Many places with few, mostly rare words: short queries touch a few places (the touched list,
+  // untouched places reached through the default order), long ones most of them (dense scoring).
+  World w = make_world(400, 300, 5, 21);
+  ASSERT_EQ(check_place_index(w.index.view()), nullptr);
+  FabMapQuery fm(300, 400, 400);
+  SplitMix64 rng(13);
+  int dense = 0, sparse = 0;
+  for (PlaceModel model : {PlaceModel::FabMap, PlaceModel::NaiveBayes}) {
+    FabMapConfig cfg;
+    cfg.model = model;
+    for (int t = 0; t < 30; ++t) {
+      std::vector<std::uint32_t> q;
+      if (t % 3 == 0) {
+        for (int i = 0; i < 1 + t / 3; ++i) q.push_back(std::uint32_t(200 + rng.next() % 200));  // rare words
+      } else if (t % 3 == 1) {
+        q = reobserve(w.places[std::size_t(t * 9)], 0.8, 1, w.W, rng);
+      } else {
+        for (int i = 0; i < 8; ++i) {
+          const auto more = w.model.sample(rng);
+          q.insert(q.end(), more.begin(), more.end());
+        }
+      }
+      (scored_densely(w, cfg, q) ? dense : sparse) += 1;
+      expect_matches_exhaustive(w, cfg, q, fm, ("sparse/dense query " + std::to_string(t)).c_str());
+    }
+  }
+  EXPECT_GE(dense, 10);
+  EXPECT_GE(sparse, 10);
+}
+
 TEST(FabMap, QueryDoesNotDependOnWordOrderAndIsDeterministic) {
   const World w = make_world(200, 100, 25, 2);
   FabMapQuery a(100, 200, 64), b(100, 200, 64);
