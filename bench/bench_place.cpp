@@ -258,21 +258,27 @@ int main(int argc, char** argv) {
   }
   dub4::VocabularyParams params;  // branching 10, depth 4, 12 iterations
   t0 = Clock::now();
+  const double train_c0 = thread_cpu_seconds();
   const dub4::Vocabulary voc = dub4::train_vocabulary(desc.data(), desc.size(), params);
+  const double train_cpu_s = thread_cpu_seconds() - train_c0;
   const double train_s = seconds_since(t0);
   if (const char* e = dub4::check_vocabulary(voc.view())) return std::fprintf(stderr, "%s\n", e), 1;
-  std::printf("vocabulary: %.1f s for %zu descriptors -> %u words, %zu nodes (branching %d, depth %d, %d iterations)\n",
-              train_s, desc.size(), voc.word_count, voc.nodes.size(), params.branching, params.depth, params.iterations);
+  std::printf("vocabulary: %.1f s wall, %.1f s thread CPU for %zu descriptors -> %u words, %zu nodes (branching %d, depth %d, "
+              "%d iterations)\n",
+              train_s, train_cpu_s, desc.size(), voc.word_count, voc.nodes.size(), params.branching, params.depth, params.iterations);
   std::vector<std::uint32_t> out(600);
-  std::vector<double> qus;
+  std::vector<double> qus, qcpu;
   int distinct = 0;
   for (int rep = 0; rep < 200; ++rep) {
     const dub4::SurfDescriptor* frame = desc.data() + (std::size_t(rep) * 600) % (desc.size() - 600);
     const auto t = Clock::now();
+    const double c0 = thread_cpu_seconds();
     distinct = dub4::quantise_words(voc.view(), frame, 600, out.data());
+    qcpu.push_back((thread_cpu_seconds() - c0) * 1e6);
     qus.push_back(seconds_since(t) * 1e6);
   }
-  std::printf("quantise_words: 600 descriptors median %.1f us, p99 %.1f us (%d distinct words in the last frame)\n",
-              percentile(qus, 0.5), percentile(qus, 0.99), distinct);
+  std::printf("quantise_words: 600 descriptors wall median %.1f us, p99 %.1f us; thread CPU median %.1f us, p99 %.1f us "
+              "(%d distinct words in the last frame)\n",
+              percentile(qus, 0.5), percentile(qus, 0.99), percentile(qcpu, 0.5), percentile(qcpu, 0.99), distinct);
   return 0;
 }

@@ -20,7 +20,9 @@
 // own words, which depends on the index and the detector model only and is computed once per index
 // (prepare()). Only the places posted under the query's words, and under the words whose tree parent
 // the query observed (their term changes too), are corrected; every other place keeps its default,
-// and the top-k and the posterior's normaliser reach them through a precomputed order and sum.
+// and the top-k and the posterior's normaliser reach them through a precomputed order and sum. When
+// those postings outnumber the places (queries of common words), all places are scored densely
+// instead, which then costs less than the postings: a query costs O(its words + their postings).
 //
 // PlaceIndexView is read-only over caller-owned arrays (the bundle's mapping or a PlaceIndex);
 // FabMapQuery owns its buffers, allocated at construction, and query() allocates nothing.

@@ -168,46 +168,39 @@ Vocabulary train_vocabulary(const SurfDescriptor* descriptors, std::size_t n, co
       SplitMix64 rng(params.seed ^ (0x9E3779B97F4A7C15ull * (std::uint64_t(node) + 1)));
       const std::uint32_t* ids = idx.data() + w.begin;
       k = seed_centres(descriptors, ids, count, k_max, rng, centres.data(), d2.data());
-      // Lloyd: assign every descriptor to its nearest centre, move each centre to the rounded
-      // mean of its descriptors; stop when no assignment changes. Empty clusters keep their centre.
-      for (int it = 0; it < params.iterations && k > 1; ++it) {
-        bool changed = it == 0;
+      // Lloyd: assign every descriptor to its nearest centre, move each centre to the rounded mean
+      // of its descriptors (an empty cluster keeps its centre); stop when no assignment changes.
+      const auto assign = [&]() {
+        bool changed = false;
         for (std::size_t i = 0; i < count; ++i) {
           const auto c = std::uint16_t(nearest_centre(descriptors[ids[i]], centres.data(), k));
-          if (c != label[i]) changed = true;
+          changed |= c != label[i];
           label[i] = c;
         }
-        if (!changed) break;
+        return changed;
+      };
+      const auto recentre = [&]() {
         std::fill(sums.begin(), sums.end(), 0);
         std::fill(counts.begin(), counts.end(), 0);
         for (std::size_t i = 0; i < count; ++i) {
-          std::int64_t* s = sums.data() + std::size_t(label[i]) * 64;
+          std::int64_t* sum = sums.data() + std::size_t(label[i]) * 64;
           const std::int8_t* v = descriptors[ids[i]].v.data();
-          for (int j = 0; j < 64; ++j) s[j] += v[j];
+          for (int j = 0; j < 64; ++j) sum[j] += v[j];
           ++counts[label[i]];
         }
-        for (int c = 0; c < k; ++c)
-          if (counts[std::size_t(c)] > 0)
-            centres[std::size_t(c)].centre = rounded_mean(sums.data() + std::size_t(c) * 64, std::int64_t(counts[std::size_t(c)]));
-      }
+        for (std::size_t c = 0; c < std::size_t(k); ++c)
+          if (counts[c] > 0) centres[c].centre = rounded_mean(sums.data() + c * 64, std::int64_t(counts[c]));
+      };
       if (k > 1) {
-        // The final partition: nearest centre under the final centres (what the descent will do).
-        // Each child's centre is the rounded mean of that partition (its training descriptors).
-        std::fill(sums.begin(), sums.end(), 0);
-        std::fill(counts.begin(), counts.end(), 0);
-        for (std::size_t i = 0; i < count; ++i) {
-          label[i] = std::uint16_t(nearest_centre(descriptors[ids[i]], centres.data(), k));
-          std::int64_t* s = sums.data() + std::size_t(label[i]) * 64;
-          const std::int8_t* v = descriptors[ids[i]].v.data();
-          for (int j = 0; j < 64; ++j) s[j] += v[j];
-          ++counts[label[i]];
+        for (int it = 0; it < params.iterations; ++it) {
+          if (!assign() && it > 0) break;
+          recentre();
         }
+        // The final partition under the final centres (what the descent does), each child's centre
+        // the mean of its part: its training descriptors.
+        if (assign()) recentre();
         int nonempty = 0;
-        for (int c = 0; c < k; ++c) {
-          if (counts[std::size_t(c)] == 0) continue;
-          ++nonempty;
-          centres[std::size_t(c)].centre = rounded_mean(sums.data() + std::size_t(c) * 64, std::int64_t(counts[std::size_t(c)]));
-        }
+        for (std::size_t c = 0; c < std::size_t(k); ++c) nonempty += counts[c] > 0;
         if (nonempty < 2) k = 0;
       } else {
         k = 0;

@@ -714,6 +714,10 @@ TEST(FabMap, QueryAllocatesNothing) {
   SplitMix64 rng(8);
   std::vector<std::vector<std::uint32_t>> queries;
   for (int i = 0; i < 20; ++i) queries.push_back(reobserve(w.places[std::size_t(i * 11)], 0.7, 4, w.W, rng));
+  for (std::uint32_t i = 0; i < 5; ++i) queries.push_back({480 + i, 490 - i});  // rare words: the touched-list path
+  int sparse = 0;
+  for (const auto& q : queries) sparse += !scored_densely(w, FabMapConfig{}, q);
+  EXPECT_GE(sparse, 3);
   FabMapConfig naive;
   naive.model = PlaceModel::NaiveBayes;
   test::AllocationScope scope;
