@@ -1,4 +1,4 @@
-# Debian's packages: libeigen3-dev, libopencv-core-dev, libsqlite3-dev, libgtest-dev, libpng-dev.
+# Debian's packages: libeigen3-dev, libopencv-core-dev, libsqlite3-dev, libgtest-dev, libpng-dev, libjpeg-dev.
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
@@ -11,6 +11,7 @@ target_link_libraries(opencv_core_only INTERFACE ${OPENCV_CORE_LIBRARY})
 
 find_package(SQLite3 REQUIRED)
 find_package(PNG REQUIRED)   # host tools only
+find_package(JPEG REQUIRED)  # host tools only (dub4-place reads JPEG image folders)
 if(DUB4_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

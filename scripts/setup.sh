@@ -12,6 +12,7 @@ PACKAGES=(
   libsqlite3-dev
   libgtest-dev
   libpng-dev
+  libjpeg-dev  # host tools only: dub4-place reads JPEG image folders
   chromium  # only for test_eval_report: renders the HTML evaluation report headless
   nodejs    # only for the CAN tests: npm's candied decodes our candump logs with our DBC
 )

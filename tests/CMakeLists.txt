@@ -146,3 +146,7 @@ add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4)
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)
 target_link_libraries(test_progress PRIVATE dub4_progress)
+
+# dub4-place: precision-recall on hand-made scores, JPEG and image-folder/log inputs.
+dub4_test(test_place_eval place_eval/test_precision_recall.cpp place_eval/test_place_images.cpp)
+target_link_libraries(test_place_eval PRIVATE dub4_place_eval dub4_host)

@@ -2,6 +2,7 @@
 add_subdirectory(common)
 add_subdirectory(sim)
 add_subdirectory(eval)
+add_subdirectory(place)
 
 add_executable(dub4-sim sim_main.cpp)
 target_link_libraries(dub4-sim PRIVATE dub4_cli dub4_progress dub4_sim dub4_host dub4_warnings Threads::Threads)

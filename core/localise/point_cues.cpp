@@ -31,6 +31,12 @@ bool cue_on(const PointCueConfig& cfg, int t, bool invariant_ok) {
 
 }  // namespace
 
+SurfConfig surf_cue_config(const PointCueConfig& cfg, FeatureType t) {
+  SurfConfig c = cfg.surf;
+  c.max_keypoints = std::max(1, cfg.capacity[int(t)]);
+  return c;
+}
+
 // Every buffer's size, from the configuration and the camera: the constructor allocates exactly these,
 // and buffer_bytes() adds them up for the memory budget.
 struct PointCues::Sizes {
@@ -62,9 +68,8 @@ struct PointCues::Sizes {
     inv_kps = std::size_t(std::max({1, cap(FeatureType::BriefInvariant), cap(FeatureType::SurfInvariant)}));
     total = std::size_t(std::max(1, total_n));
     blur = blur_scratch_size(calib.width);
-    surf_gray_cfg = surf_inv_cfg = cfg.surf;
-    surf_gray_cfg.max_keypoints = std::max(1, cap(FeatureType::SurfGray));
-    surf_inv_cfg.max_keypoints = std::max(1, cap(FeatureType::SurfInvariant));
+    surf_gray_cfg = surf_cue_config(cfg, FeatureType::SurfGray);  // capacity of a cue that is off: never built
+    surf_inv_cfg = surf_cue_config(cfg, FeatureType::SurfInvariant);
   }
 };
 

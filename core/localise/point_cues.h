@@ -42,6 +42,11 @@ struct PointCueConfig {
   float max_landmark_range_m = 60;
 };
 
+// The SURF extractor configuration of SURF cue t (SurfGray or SurfInvariant): cfg.surf with
+// max_keypoints = the cue's capacity (at least 1). What PointCues extracts with, and what host tools
+// that describe images as the pod's SURF cue does (dub4-place) use.
+SurfConfig surf_cue_config(const PointCueConfig& cfg, FeatureType t);
+
 // The cues' features of one frame: live[i] (image position, cue, descriptor) and landmark[i], its
 // stereo point in the frame's vehicle coordinates (w = 0: no stereo depth). Grouped by cue, in cue order.
 struct CueFrameView {

@@ -1,5 +1,6 @@
 add_library(dub4_host
   png_io.cpp
+  jpeg_io.cpp
   kitti_import.cpp
   euroc_import.cpp
   odometry_error.cpp
@@ -10,7 +11,7 @@ add_library(dub4_host
   cue_list.cpp
 )
 target_include_directories(dub4_host PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore dub4_progress dub4_cli PNG::PNG PRIVATE dub4_warnings)
+target_link_libraries(dub4_host PUBLIC dub4_hal dub4_core dub4_mapstore dub4_progress dub4_cli PNG::PNG JPEG::JPEG PRIVATE dub4_warnings)
 
 # The progress reporter of every long host step (tools/common/progress.h). Standard library only.
 add_library(dub4_progress progress.cpp)

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "tools/eval/json_text.h"
 #include "tools/eval/report_aggregate.h"
 
 namespace dub4::eval {
@@ -20,8 +21,6 @@ double mean_offdiag(const NvsN& n) {
     if (v >= 0) sum += v, ++count;
   return count ? sum / count : std::nan("");
 }
-
-namespace {
 
 std::string json_string(const std::string& s) {
   std::string out = "\"";
@@ -47,24 +46,7 @@ std::string json_number(double v) {
   return buf;
 }
 
-// Appends "key": value with the separator that precedes every key but the first of an object.
-class ObjectWriter {
- public:
-  explicit ObjectWriter(std::string& out, const char* separator = ", ") : out_(out), separator_(separator) {}
-  void raw(const char* key, const std::string& value) {
-    if (!first_) out_ += separator_;
-    first_ = false;
-    out_ += json_string(key) + ": " + value;
-  }
-  void num(const char* key, double v) { raw(key, json_number(v)); }
-  void integer(const char* key, long long v) { raw(key, std::to_string(v)); }
-  void str(const char* key, const std::string& v) { raw(key, json_string(v)); }
-
- private:
-  std::string& out_;
-  const char* separator_;
-  bool first_ = true;
-};
+namespace {
 
 std::string number_array(const std::vector<double>& v) {
   std::string out = "[";
