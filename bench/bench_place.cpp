@@ -117,7 +117,9 @@ int main(int argc, char** argv) {
   std::vector<std::vector<std::uint32_t>> bags(train_bags);
   for (auto& b : bags) model.sample(rng, b);
   auto t0 = Clock::now();
+  const double cl_c0 = thread_cpu_seconds();
   const std::vector<dub4::ChowLiuNode> tree = dub4::learn_chow_liu(bags, words);
+  const double chow_liu_cpu_s = thread_cpu_seconds() - cl_c0;
   const double chow_liu_s = seconds_since(t0);
   if (const char* e = dub4::check_chow_liu(tree.data(), words)) return std::fprintf(stderr, "%s\n", e), 1;
   std::size_t edges_right = 0;
@@ -185,8 +187,13 @@ int main(int argc, char** argv) {
 
   std::printf("world: %u words, %u places (words per place: mean %.0f, min %zu, max %zu), %zu postings, %u training bags\n",
               words, places, mean_place_words, min_w, max_w, index.place_words.size(), train_bags);
-  std::printf("chow-liu: %.2f s for %u words (%zu of %u edges of the generating tree recovered)\n", chow_liu_s, words,
-              edges_right, words - 1);
+  std::printf("chow-liu: %.2f s wall, %.2f s thread CPU for %u words from %u bags (%zu of %u edges of the generating tree "
+              "recovered)\n",
+              chow_liu_s, chow_liu_cpu_s, words, train_bags, edges_right, words - 1);
+  std::printf("bytes: tree %zu, place word lists %zu + inverted index %zu, FabMapQuery buffers %zu\n",
+              tree.size() * sizeof(dub4::ChowLiuNode), (index.place_begin.size() + index.place_words.size()) * 4,
+              (index.word_begin.size() + index.word_places.size()) * 4,
+              dub4::FabMapQuery::buffer_bytes(places, words, max_query));
   std::printf("index: build %.3f s; a query visits %.0f postings (median; p99 %.0f) of %.0f words (its own and their tree "
               "children; its own words' postings alone: %.0f)\n",
               build_s, percentile(postings, 0.5), percentile(postings, 0.99), percentile(active_words, 0.5),
@@ -263,9 +270,10 @@ int main(int argc, char** argv) {
   const double train_cpu_s = thread_cpu_seconds() - train_c0;
   const double train_s = seconds_since(t0);
   if (const char* e = dub4::check_vocabulary(voc.view())) return std::fprintf(stderr, "%s\n", e), 1;
-  std::printf("vocabulary: %.1f s wall, %.1f s thread CPU for %zu descriptors -> %u words, %zu nodes (branching %d, depth %d, "
-              "%d iterations)\n",
-              train_s, train_cpu_s, desc.size(), voc.word_count, voc.nodes.size(), params.branching, params.depth, params.iterations);
+  std::printf("vocabulary: %.1f s wall, %.1f s thread CPU for %zu descriptors -> %u words, %zu nodes, %zu bytes (branching %d, "
+              "depth %d, %d iterations)\n",
+              train_s, train_cpu_s, desc.size(), voc.word_count, voc.nodes.size(), voc.nodes.size() * sizeof(dub4::VocabNode),
+              params.branching, params.depth, params.iterations);
   std::vector<std::uint32_t> out(600);
   std::vector<double> qus, qcpu;
   int distinct = 0;
