@@ -85,7 +85,7 @@ int demo_command(int argc, char** argv) {
     Traverse& x = t[k];
     x.dir = cache + "/" + x.condition + "-" + L + "m-s" + std::to_string(x.seed);
     // Three processes share the terminal: each reports in whole lines, named by its log.
-    renders += "DUB4_PROGRESS=" + render_progress + " " + sim + " render --condition " + x.condition + " --length " + L + " --seed " +
+    renders += "DUB4_PROGRESS=" + render_progress + " " + sim + " render --layout loop --condition " + x.condition + " --length " + L + " --seed " +
                std::to_string(x.seed) + " --out " + x.dir + " >&2 & p" + std::to_string(k) + "=$!; ";
   }
   // Wait for all three even when one fails, so none is left writing after the demo has given up.

@@ -97,6 +97,9 @@ class StereoLogWriter {
   // Images are width x height, 1 channel or 3. T_world_vehicle optional.
   Status write_frame(double time, ConstImageU8 left, ConstImageU8 right,
                      const Eigen::Isometry3d* T_world_vehicle = nullptr);
+  // Another file for the log's directory, published with it (e.g. the simulator's route.txt): a plain
+  // name, none of the log's own files.
+  Status add_file(const std::string& name, const std::string& contents);
   Status commit();
   int frames_written() const { return frames_; }
 

@@ -137,6 +137,20 @@ Status StereoLogWriter::write_frame(double time, ConstImageU8 left, ConstImageU8
   return Status::success();
 }
 
+Status StereoLogWriter::add_file(const std::string& name, const std::string& contents) {
+  if (!open_) return Status::error("%s: writer is not open", dir_.c_str());
+  static const char* own[] = {"calib.yml", "meta.yml", "times.txt", "groundtruth.txt", "left", "right"};
+  bool plain = !name.empty() && name[0] != '.' && name.find('/') == std::string::npos;
+  for (const char* o : own) plain = plain && name != o;
+  if (!plain) {
+    abort();
+    return Status::error("%s: '%s' cannot be added to a log", dir_.c_str(), name.c_str());
+  }
+  Status s = write_file(partial_ + "/" + name, contents.data(), contents.size());
+  if (!s) abort();
+  return s;
+}
+
 Status StereoLogWriter::commit() {
   if (!open_) return Status::error("%s: writer is not open", dir_.c_str());
   auto fail = [&](Status s) {

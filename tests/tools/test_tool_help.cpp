@@ -26,7 +26,7 @@ struct Tool {
 
 const std::vector<Tool>& tools() {
   static const std::vector<Tool> t = {
-      {"dub4-sim", DUB4_SIM_TOOL, {"conditions", "render", "contact-sheet"}, {"tools/sim_main.cpp"}},
+      {"dub4-sim", DUB4_SIM_TOOL, {"conditions", "render", "contact-sheet", "network"}, {"tools/sim_main.cpp"}},
       {"dub4-import", DUB4_IMPORT_TOOL, {"kitti", "euroc"}, {"tools/import_main.cpp"}},
       {"dub4-vo", DUB4_VO_TOOL, {""}, {"tools/vo_main.cpp"}},
       {"dub4-map", DUB4_MAP_TOOL, {"build", "export", "info", "verify", "merge"}, {"tools/map_main.cpp"}},

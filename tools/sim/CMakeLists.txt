@@ -2,6 +2,9 @@
 # log writer that turns a traverse into a stereo log. Host-only (threads and files allowed).
 add_library(dub4_sim
   route.cpp
+  road_network.cpp
+  drive_path.cpp
+  traffic.cpp
   mesh_builder.cpp
   textures.cpp
   materials.cpp

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "tools/common/png_io.h"
+#include "tools/sim/drive_path.h"
 #include "tools/sim/renderer.h"
 #include "tools/sim/traverse.h"
 
@@ -49,9 +50,19 @@ void draw_label(std::vector<std::uint8_t>& img, int W, int x0, int y0, const std
 hal::Status write_contact_sheet(const std::string& png_path, const WorldParams& wp, int places) {
   const World world = build_world(wp);
   TraverseParams tp;
-  tp.length_m = world.route->length();
   tp.seed = 1;
-  const Traverse trav = plan_traverse(world, tp);
+  Traverse trav;
+  if (world.route) {  // the loop, all the way round
+    tp.length_m = world.route->length();
+    trav = plan_traverse(world, tp);
+  } else {  // a grid: a random drive of 150 m per place
+    RouteSpec spec;
+    spec.seed = 1;
+    DrivePath drive;
+    tp.length_m = 150.0 * places;
+    if (auto st = plan_drive(*world.network, spec, tp.length_m, drive); !st) return st;
+    trav = plan_traverse(world, *drive.path, tp);
+  }
   const StereoCalib calib = default_rig_calib();
   const int tw = calib.width / 2, th = calib.height / 2, label_h = 24;
   const auto& conds = conditions();

@@ -38,7 +38,10 @@ Vec3 road(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, const Ve
   const float s = uv.x(), d = uv.y();
   Vec3 a = c.tex.get(TextureKind::Asphalt).sample(s, d, fp);
   float paint = 0;
-  if (tri.flags & 4) {  // side road: give-way line at the mouth and a centre line
+  if (tri.flags & 16) {  // a painted marking laid on the road
+    paint = 1;
+  } else if (tri.flags & 8) {  // junction surface: plain asphalt
+  } else if (tri.flags & 4) {  // side road: give-way line at the mouth and a centre line
     paint = std::max(smooth_mask(s - 0.5f, 0.15f, fp) * (std::fmod(std::fabs(d) + 10, 1.2f) < 0.6f ? 1.0f : 0.0f),
                      smooth_mask(d, 0.06f, fp) * (std::fmod(s, 6.0f) < 2.0f ? 1.0f : 0.0f));
   } else {
@@ -49,11 +52,11 @@ Vec3 road(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, const Ve
   if (c.cond.snow) {
     // Snow except in the tyre tracks, which are grey slush.
     const float lane = 1.75f, track = std::min(std::fabs(std::fabs(d) - lane - 0.8f), std::fabs(std::fabs(d) - lane + 0.8f));
-    const float slush = smooth_mask(track, 0.3f, 0.2f);
+    const float slush = tri.flags & 24 ? 0.5f : smooth_mask(track, 0.3f, 0.2f);  // a junction is churned
     const Vec3 snow = kSnow * (0.9f + 0.1f * c.tex.get(TextureKind::Concrete).sample(s, d, fp).y() / 0.38f);
     a = snow + slush * (Vec3(0.2f, 0.2f, 0.21f) + 0.5f * a - snow);
   }
-  if (c.cond.autumn && std::fabs(d) > 3.8f) a = leaves(a, P, 0.25f);
+  if (c.cond.autumn && std::fabs(d) > 3.8f && !(tri.flags & 24)) a = leaves(a, P, 0.25f);
   if (c.cond.wet) {
     a *= 0.55f;
     spec = 0.7f;
@@ -135,7 +138,9 @@ Vec3 facade(const SurfaceContext& c, const Triangle& tri, const Vec2& uv, float 
 SurfaceSample sample_surface(const SurfaceContext& c, const Triangle& tri, const Vec3& P, float fp) {
   SurfaceSample out;
   const Vec2 uv = tri.uv0 + tri.uv_A * (P - tri.v[0]);
-  const ObjectInfo& obj = c.world.objects[tri.object];
+  const ObjectInfo& obj = tri.object < c.world.objects.size() || !c.moving_objects
+                              ? c.world.objects[tri.object]
+                              : (*c.moving_objects)[tri.object - c.world.objects.size()];
   const bool up = tri.normal.z() < -0.7f || tri.normal.z() > 0.7f;  // horizontal face (either winding)
   switch (tri.material) {
     case Material::Road:
@@ -181,7 +186,8 @@ SurfaceSample sample_surface(const SurfaceContext& c, const Triangle& tri, const
     case Material::Paint:
       out.albedo = obj.colour.cwiseProduct(c.tex.get(TextureKind::Paint).sample(uv.x(), uv.y(), fp));
       if (c.cond.snow && up && obj.kind == ObjectKind::ParkedCar) out.albedo = kSnow;
-      if (obj.kind == ObjectKind::ParkedCar && obj.colour.x() > 0.04f) out.specular = 0.25f;
+      if ((obj.kind == ObjectKind::ParkedCar || obj.kind == ObjectKind::MovingCar) && obj.colour.x() > 0.04f)
+        out.specular = 0.25f;
       break;
     case Material::Glass:
       out.albedo = Vec3(0.03f, 0.035f, 0.04f);

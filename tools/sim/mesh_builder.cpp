@@ -11,8 +11,8 @@ using Vec2f = Eigen::Vector2f;
 using Vec3f = Eigen::Vector3f;
 
 std::uint32_t MeshBuilder::add_object(ObjectKind kind, const Eigen::Vector3d& centre, const Vec3f& colour) {
-  w_.objects.push_back({kind, colour, centre});
-  obj_ = std::uint32_t(w_.objects.size() - 1);
+  objs_.push_back({kind, colour, centre});
+  obj_ = std::uint32_t(objs_.size() - 1);
   return obj_;
 }
 
@@ -41,7 +41,7 @@ void MeshBuilder::tri(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec2
   t.flags = flags_;
   t.layout = layout_;
   t.object = obj_;
-  w_.triangles.push_back(t);
+  tris_.push_back(t);
 }
 
 void MeshBuilder::quad(const Vec3f& a, const Vec3f& b, const Vec3f& c, const Vec3f& d, const Vec2f& ta,

@@ -6,7 +6,9 @@ namespace dub4::sim {
 
 class MeshBuilder {
  public:
-  explicit MeshBuilder(World& w) : w_(w) {}
+  explicit MeshBuilder(World& w) : tris_(w.triangles), objs_(w.objects) {}
+  // Into other buffers (the traffic's per-frame meshes): object ids index `objects`.
+  MeshBuilder(std::vector<Triangle>& triangles, std::vector<ObjectInfo>& objects) : tris_(triangles), objs_(objects) {}
 
   std::uint32_t add_object(ObjectKind kind, const Eigen::Vector3d& centre,
                            const Eigen::Vector3f& colour = Eigen::Vector3f(0.5f, 0.5f, 0.5f));
@@ -35,11 +37,17 @@ class MeshBuilder {
   MeshBuilder& layout(std::uint16_t l) { layout_ = l; return *this; }
 
  private:
-  World& w_;
+  std::vector<Triangle>& tris_;
+  std::vector<ObjectInfo>& objs_;
   Material mat_ = Material::Concrete;
   std::uint32_t obj_ = 0;
   std::uint8_t flags_ = 0;
   std::uint16_t layout_ = 0;
 };
+
+// A car standing at `centre` (on the road) facing `along`: a painted body (object `body`), a glass
+// cabin and four tyres (their own new object of `kind`). Parked cars and the traffic share it.
+void car_mesh(MeshBuilder& mb, std::uint32_t body, ObjectKind kind, const Eigen::Vector2d& centre,
+              const Eigen::Vector2f& along, float length);
 
 }  // namespace dub4::sim

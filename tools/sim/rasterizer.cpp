@@ -85,9 +85,18 @@ bool chunk_visible(const Chunk& ch, const PinholeCamera& cam, float max_dist) {
   return true;
 }
 
-void draw(const World& world, const PinholeCamera& cam, std::uint32_t t, VisibilityBuffer& out) {
+struct MovingTriangles {
+  const std::vector<Triangle>& v;
+  std::uint32_t base;
+  const Triangle& operator[](std::uint32_t id) const { return v[id - base]; }
+};
+
+// `tris[t]` is triangle t (the world's, or the moving ones at their ids). One instance per source, so
+// the world's drawing compiles as it did before there was traffic (logs of the loop stay byte-identical).
+template <typename Triangles>
+void draw(const Triangles& tris, const PinholeCamera& cam, std::uint32_t t, VisibilityBuffer& out) {
   constexpr double kNear = 0.1;
-  const Triangle& tri = world.triangles[t];
+  const Triangle& tri = tris[t];
   Eigen::Vector3d q[3];
   for (int i = 0; i < 3; ++i) q[i] = (cam.R_cw * tri.v[i] + cam.t_cw).cast<double>();
   // Clip against the near plane: the polygon has at most four vertices.
@@ -117,14 +126,19 @@ void draw(const World& world, const PinholeCamera& cam, std::uint32_t t, Visibil
 
 }  // namespace
 
-void rasterize(const World& world, const PinholeCamera& cam, std::uint8_t hidden_flags, VisibilityBuffer& out) {
+void rasterize(const World& world, const PinholeCamera& cam, std::uint8_t hidden_flags, VisibilityBuffer& out,
+               const std::vector<Triangle>* moving) {
   out.reset(cam.width, cam.height);
   for (std::uint32_t t : world.always)
-    if (!(world.triangles[t].flags & hidden_flags)) draw(world, cam, t, out);
+    if (!(world.triangles[t].flags & hidden_flags)) draw(world.triangles, cam, t, out);
   for (const Chunk& ch : world.chunks) {
     if (!chunk_visible(ch, cam, 450.0f)) continue;
     for (std::uint32_t t : ch.triangles)
-      if (!(world.triangles[t].flags & hidden_flags)) draw(world, cam, t, out);
+      if (!(world.triangles[t].flags & hidden_flags)) draw(world.triangles, cam, t, out);
+  }
+  if (moving) {
+    const MovingTriangles m{*moving, std::uint32_t(world.triangles.size())};
+    for (std::size_t k = 0; k < moving->size(); ++k) draw(m, cam, m.base + std::uint32_t(k), out);
   }
 }
 

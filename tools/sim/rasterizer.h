@@ -32,6 +32,8 @@ void raster_triangle(const double sx[3], const double sy[3], const double d[3], 
                      float* dbuf, std::uint32_t* ids, std::uint32_t id);
 
 // Draws every triangle of the world in view; triangles whose flags intersect `hidden_flags` are skipped.
-void rasterize(const World& world, const PinholeCamera& cam, std::uint8_t hidden_flags, VisibilityBuffer& out);
+// `moving` (optional) are drawn too, with ids world.triangles.size() + their index.
+void rasterize(const World& world, const PinholeCamera& cam, std::uint8_t hidden_flags, VisibilityBuffer& out,
+               const std::vector<Triangle>* moving = nullptr);
 
 }  // namespace dub4::sim

@@ -2,9 +2,11 @@
 // Turns (world, condition, traverse) into a stereo log on disk, or finds it already rendered.
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "hal/log/status.h"
+#include "tools/sim/drive_path.h"
 #include "tools/sim/world.h"
 
 namespace dub4::sim {
@@ -14,19 +16,28 @@ constexpr const char* kSimVersion = "dub4-sim 2";
 
 struct RenderRequest {
   std::string condition = "overcast";
-  double length_m = 1000;  // how far to drive
-  std::uint64_t seed = 0;  // the traverse
-  WorldParams world;
+  double length_m = 1000;  // how far to drive (a junction route ends at its last junction)
+  std::uint64_t seed = 0;  // the traverse (and the traffic)
+  WorldParams world;       // world.layout: loop (the default here) or grid
   std::string out_dir;
+  // Grid only: the route through the network; a random route's streets and turns come from
+  // route_seed, or from `seed` when it is not set.
+  RouteSpec route;
+  std::optional<std::uint64_t> route_seed;
+  std::string traffic = "auto";  // auto: on for a grid, off for the loop; on; off
 };
 
 struct RenderResult {
   int frames = 0;
   bool cached = false;     // an identical log was already there
   double render_seconds = 0, write_seconds = 0;
+  double driven_m = 0;               // along the route
+  std::vector<int> junctions;        // grid: the junctions passed, in order
+  int cars = 0, cars_left_out = 0, pedestrians = 0;  // traffic
 };
 
-// Hash of every parameter that determines the log's bytes.
+// Hash of every parameter that determines the log's bytes (a loop log without traffic hashes as it did
+// before there were layouts, so cached loop logs stay valid).
 std::string params_hash(const RenderRequest& r);
 // Directory name used under a cache root: condition, length, seed, world and hash.
 std::string cache_name(const RenderRequest& r);

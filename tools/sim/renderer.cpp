@@ -164,7 +164,8 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
   const Vec3 C = cam.centre_w();
   const int W = cam.width, H = cam.height;
   rad.resize(std::size_t(W) * H);
-  SurfaceContext sc{world_, cond_, *world_.textures, seed_};
+  SurfaceContext sc{world_, cond_, *world_.textures, seed_, moving_ ? &moving_->objects : nullptr};
+  const std::size_t world_triangles = world_.triangles.size();
   SunShadows::Cursor cursor;
   // Headlights in the world: two lamps 1.2 m ahead of the rig, aimed slightly down.
   const Vec3 hl_dir = (T_wv.linear() * Eigen::Vector3d(1, 0, 0.05).normalized()).cast<float>();
@@ -188,7 +189,7 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
         }
         continue;
       }
-      const Triangle& tri = world_.triangles[t];
+      const Triangle& tri = t < world_triangles ? world_.triangles[t] : moving_->triangles[t - world_triangles];
       const float z = 1.0f / vis.inv_depth[i];
       const Vec3 P = R_wc * (ray_c * z) + C;
       const Vec3 view = (P - C);
@@ -255,10 +256,12 @@ void StereoRenderer::shade(int cam_index, const PinholeCamera& cam, const Visibi
 }
 
 void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 left, ImageU8 right,
-                            FrameDebug* debug) {
+                            FrameDebug* debug, const MovingScene* moving) {
+  moving_ = moving && !moving->triangles.empty() ? moving : nullptr;
+  const std::vector<Triangle>* extra = moving_ ? &moving_->triangles : nullptr;
   const PinholeCamera cams[2] = {camera(0, T_wv), camera(1, T_wv)};
-  std::thread rt([&] { rasterize(world_, cams[1], hidden_flags_, vis_[1]); });
-  rasterize(world_, cams[0], hidden_flags_, vis_[0]);
+  std::thread rt([&] { rasterize(world_, cams[1], hidden_flags_, vis_[1], extra); });
+  rasterize(world_, cams[0], hidden_flags_, vis_[0], extra);
   rt.join();
   if (shadows_) {  // shadow tiles for what both cameras see
     std::vector<Vec3> pts;
@@ -314,6 +317,7 @@ void StereoRenderer::render(int frame, const Eigen::Isometry3d& T_wv, ImageU8 le
   response_.apply_optics(0, frame, radiance_[0], glare[0]);
   response_.expose(0, frame, radiance_[0], left);
   ot.join();
+  moving_ = nullptr;
 }
 
 }  // namespace dub4::sim

@@ -33,8 +33,9 @@ class StereoRenderer {
   StereoRenderer(const World& world, const Condition& condition, const StereoCalib& calib, std::uint64_t seed);
   ~StereoRenderer();
   // Frames must be rendered in order (auto-exposure carries over). Images are width x height x 3.
+  // `moving`: this frame's traffic (debug ids of its objects count on from world.objects.size()).
   void render(int frame, const Eigen::Isometry3d& T_world_vehicle, ImageU8 left, ImageU8 right,
-              FrameDebug* debug = nullptr);
+              FrameDebug* debug = nullptr, const MovingScene* moving = nullptr);
   double exposure() const { return response_.exposure(); }
   // Projection of the camera `index` (0 left, 1 right) at a vehicle pose.
   PinholeCamera camera(int index, const Eigen::Isometry3d& T_world_vehicle) const;
@@ -47,6 +48,7 @@ class StereoRenderer {
   Eigen::Vector3f sky_without_sun(const Eigen::Vector3f& dir) const;  // exact, used to bake sky_map_
 
   const World& world_;
+  const MovingScene* moving_ = nullptr;  // during render()
   Condition cond_;
   StereoCalib calib_;
   std::uint64_t seed_;

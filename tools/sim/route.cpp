@@ -83,6 +83,11 @@ Route::Route(double length, std::uint64_t seed) : length_(length) {
       ++j;
     }
   }
+  build_grid();
+}
+
+void Route::build_grid() {
+  const int n = int(pts_.size());
   lo_ = hi_ = pts_[0];
   for (auto& p : pts_) {
     lo_ = lo_.cwiseMin(p);
@@ -99,7 +104,28 @@ Route::Route(double length, std::uint64_t seed) : length_(length) {
   }
 }
 
+Route::Route(const std::vector<Vec2>& polyline) : closed_(false) {
+  std::vector<double> acc(polyline.size(), 0.0);
+  for (std::size_t i = 1; i < polyline.size(); ++i) acc[i] = acc[i - 1] + (polyline[i] - polyline[i - 1]).norm();
+  const double total = polyline.empty() ? 0 : acc.back();
+  // Samples about every 0.25 m, the last exactly at the end, so s = length() is the polyline's end.
+  const int n = std::max(2, int(std::lround(total / step_)) + 1);
+  step_ = total > 0 ? total / (n - 1) : step_;
+  length_ = total;
+  pts_.resize(n, polyline.empty() ? Vec2(0, 0) : polyline[0]);
+  std::size_t j = 0;
+  for (int i = 0; i < n && polyline.size() >= 2; ++i) {
+    const double target = i * step_;
+    while (j + 2 < polyline.size() && acc[j + 1] < target) ++j;
+    const double seg = acc[j + 1] - acc[j];
+    const double t = seg > 0 ? std::clamp((target - acc[j]) / seg, 0.0, 1.0) : 0.0;
+    pts_[i] = polyline[j] + t * (polyline[j + 1] - polyline[j]);
+  }
+  build_grid();
+}
+
 RoutePoint Route::at(double s) const {
+  if (!closed_) return at_open(s);
   const int n = int(pts_.size());
   double u = std::fmod(s, length_);
   if (u < 0) u += length_;
@@ -118,6 +144,46 @@ RoutePoint Route::at(double s) const {
   rp.right = Vec2(-rp.tangent.y(), rp.tangent.x());
   const Vec2 d2 = (pp - 2.0 * rp.p + pm) / std::pow(k * step_, 2);
   rp.curvature = d2.dot(rp.right);
+  return rp;
+}
+
+RoutePoint Route::at_open(double s) const {
+  const int n = int(pts_.size());
+  RoutePoint rp;
+  // Beyond an end: straight on along the end's tangent.
+  if (s <= 0 || s >= length_) {
+    const bool start = s <= 0;
+    const Vec2 a = start ? pts_[0] : pts_[n - 1];
+    const Vec2 b = start ? pts_[std::min(n - 1, 8)] : pts_[std::max(0, n - 9)];
+    rp.tangent = start ? (b - a).normalized() : (a - b).normalized();
+    rp.p = a + rp.tangent * (start ? s : s - length_);
+    rp.right = Vec2(-rp.tangent.y(), rp.tangent.x());
+    rp.curvature = 0;
+    return rp;
+  }
+  const double f = s / step_;
+  const int i = std::min(int(f), n - 2);
+  const double t = f - i;
+  rp.p = pts_[i] + t * (pts_[i + 1] - pts_[i]);
+  // As for the loop: neighbours 2 m either side, clamped to the ends (where streets run straight).
+  const int k = 8;
+  auto sample = [&](int idx) {
+    const int a = std::clamp(idx, 0, n - 1), b = std::clamp(idx + 1, 0, n - 1);
+    return Vec2(pts_[a] + t * (pts_[b] - pts_[a]));
+  };
+  const Vec2 pm = sample(i - k), pp = sample(i + k);
+  rp.tangent = (pp - pm).normalized();
+  rp.right = Vec2(-rp.tangent.y(), rp.tangent.x());
+  if (i - k >= 0 && i + k + 1 <= n - 1) {
+    const Vec2 d2 = (pp - 2.0 * rp.p + pm) / std::pow(k * step_, 2);
+    rp.curvature = d2.dot(rp.right);
+  } else {  // one-sided near an end: the second difference of the nearest full window
+    const int c = std::clamp(i, k, n - 2 - k);
+    if (c - k >= 0 && c + k + 1 <= n - 1) {
+      const Vec2 qm = pts_[c - k], qp = pts_[c + k], q = pts_[c];
+      rp.curvature = ((qp - 2.0 * q + qm) / std::pow(k * step_, 2)).dot(rp.right);
+    }
+  }
   return rp;
 }
 

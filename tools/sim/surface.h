@@ -15,6 +15,7 @@ struct SurfaceContext {
   const Condition& cond;
   const TextureSet& tex;
   std::uint64_t seed;
+  const std::vector<ObjectInfo>* moving_objects = nullptr;  // ids from world.objects.size() on (traffic)
 };
 
 struct SurfaceSample {

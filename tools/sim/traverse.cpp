@@ -29,8 +29,9 @@ Sinusoids random_sinusoids(Rng& rng, double min_wl, double max_wl) {
 
 }  // namespace
 
-Traverse plan_traverse(const World& world, const TraverseParams& p) {
-  const Route& route = *world.route;
+Traverse plan_traverse(const World& world, const TraverseParams& p) { return plan_traverse(world, *world.route, p); }
+
+Traverse plan_traverse(const World& world, const Route& route, const TraverseParams& p) {
   Rng rng(hash_combine(p.seed, 0x545241ull));
   Traverse out;
   // Lateral offset: a sum of slow sinusoids, scaled so its peak over this drive is within the bound.

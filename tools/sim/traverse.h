@@ -26,6 +26,10 @@ struct Traverse {
   std::vector<double> knot_s, knot_offset;  // the lateral-offset profile, every 5 m
 };
 
+// Along the world's loop (layout loop).
 Traverse plan_traverse(const World& world, const TraverseParams& p);
+// Along `path`, an open route through the network (tools/sim/drive_path.h) or the loop; s = 0 at its
+// start. Turns slow the drive as bends do.
+Traverse plan_traverse(const World& world, const Route& path, const TraverseParams& p);
 
 }  // namespace dub4::sim

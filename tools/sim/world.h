@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "tools/sim/road_network.h"
 #include "tools/sim/route.h"
 #include "tools/sim/textures.h"
 
@@ -19,13 +20,16 @@ enum class Material : std::uint8_t {
 
 enum class ObjectKind : std::uint8_t {
   Ground, Building, Tree, Hedge, LampPost, SignPost, PostBox, BusShelter, Bollard, ParkedCar, Railing,
-  RoadWorks, Skyline
+  RoadWorks, Skyline,
+  MovingCar, Pedestrian  // traffic (tools/sim/traffic.h): rendered per frame, never part of the World
 };
 const char* object_kind_name(ObjectKind k);
 
 enum TriangleFlags : std::uint8_t {
   kFoliage = 1,  // leaves: hidden when trees are bare (snow), recoloured in autumn
   kRoof = 2,     // faces up: snow settles here
+  // Road material only: 4 side-road markings (give-way line and centre line), 8 junction surface (no
+  // markings, uv in world metres), 16 a painted road marking (give-way dashes, laid just above the road).
 };
 
 struct Triangle {
@@ -55,6 +59,17 @@ struct FacadeLayout {
   std::uint32_t sign_seed = 0;
 };
 
+// What moves in one frame (tools/sim/traffic.h): triangles whose `object` ids count on from
+// world.objects.size() into `objects`. Drawn after the world's triangles; they cast no shadows.
+struct MovingScene {
+  std::vector<Triangle> triangles;
+  std::vector<ObjectInfo> objects;
+  void clear() {
+    triangles.clear();
+    objects.clear();
+  }
+};
+
 struct Lamp {
   Eigen::Vector3f position;  // light centre
   bool sodium = true;        // low-pressure sodium (warm) or LED (cool)
@@ -66,14 +81,22 @@ struct Chunk {
 };
 
 struct WorldParams {
-  double loop_length = 1000;   // metres, 200 .. 10000
-  std::uint64_t world = 0;     // which town
-  std::uint64_t changes = 0;   // 0: the town as built; else a day's structural changes (seeded)
+  Layout layout = Layout::Loop;  // the single loop of the first towns, or a grid of streets
+  double loop_length = 1000;     // metres, 200 .. 10000 (layout loop)
+  std::uint64_t world = 0;       // which town
+  std::uint64_t changes = 0;     // 0: the town as built; else a day's structural changes (seeded)
+};
+
+// Where a pavement is taken up by something a pedestrian cannot walk through (a bus shelter).
+struct PavementObstacle {
+  int street = 0, side = 1;  // side +1 right, -1 left of the street's direction
+  double s0 = 0, s1 = 0;     // along the street
 };
 
 struct World {
   WorldParams params;
-  std::unique_ptr<Route> route;
+  std::unique_ptr<RoadNetwork> network;
+  const Route* route = nullptr;         // layout loop: the loop (the network's one street); null for a grid
   std::vector<Triangle> triangles;
   std::vector<ObjectInfo> objects;
   std::vector<FacadeLayout> layouts;
@@ -82,7 +105,8 @@ struct World {
   std::vector<std::uint32_t> always;    // far skyline and ground: never culled
   std::shared_ptr<const TextureSet> textures;
   double lane_offset = -1.75;           // lane centre, metres right of the centreline (drive on the left)
-  double road_half_width = 5.5;         // kerb line
+  double road_half_width = kRoadHalfWidth;  // kerb line
+  std::vector<PavementObstacle> pavement_obstacles;
 };
 
 // Builds the town, deterministically from params.
