@@ -16,7 +16,8 @@ target_link_libraries(test_core PRIVATE dub4_core)
 dub4_test(test_hal hal/test_stereo_log.cpp hal/test_log_writer.cpp hal/test_kitti_import.cpp hal/test_compressed_log.cpp)
 target_link_libraries(test_hal PRIVATE dub4_hal dub4_host)
 
-dub4_test(test_sim sim/test_sim_determinism.cpp sim/test_sim_projection.cpp sim/test_sim_conditions.cpp sim/test_sim_shadow_invariance.cpp)
+dub4_test(test_sim sim/test_sim_determinism.cpp sim/test_sim_projection.cpp sim/test_sim_conditions.cpp sim/test_sim_shadow_invariance.cpp
+          sim/test_sim_network.cpp)
 target_link_libraries(test_sim PRIVATE dub4_sim dub4_host)
 
 dub4_test(test_vo vo/test_vo.cpp)
