@@ -24,6 +24,34 @@ std::size_t record_point_bytes(const std::uint16_t (&by_type)[kFeatureTypeCount]
   return kRecordFixedBytes + (n + 7) / 8 + 6 * n + desc + kPatchRefBytes;
 }
 
+PlaceSectionLayout place_section_layout(const Header& h) {
+  PlaceSectionLayout l{};
+  l.vocabulary = h.place_offset;
+  l.tree = l.vocabulary + h.vocabulary_bytes;
+  l.place_begin = l.tree + h.tree_bytes;
+  l.place_words = l.place_begin + (std::uint64_t(h.node_count) + 1) * 4;
+  l.word_begin = l.place_begin + h.place_words_bytes;
+  l.word_places = l.word_begin + (std::uint64_t(h.vocab_word_count) + 1) * 4;
+  l.end = l.word_begin + h.inverted_index_bytes;
+  return l;
+}
+
+const char* place_section_fault(const Header& h) {
+  if (h.vocab_node_count == 0)
+    return h.vocab_word_count || h.place_word_count || h.vocabulary_bytes || h.tree_bytes || h.place_words_bytes ||
+                   h.inverted_index_bytes
+               ? "place-recognition sizes without a vocabulary"
+               : nullptr;
+  if (h.place_offset % kPlaceSectionAlign) return "place-recognition section not aligned";
+  if (h.vocab_word_count == 0 || h.vocab_word_count > h.vocab_node_count) return "vocabulary word count out of range";
+  if (h.vocabulary_bytes != std::uint64_t(h.vocab_node_count) * sizeof(VocabNode) ||
+      h.tree_bytes != std::uint64_t(h.vocab_word_count) * sizeof(ChowLiuNode) ||
+      h.place_words_bytes != (std::uint64_t(h.node_count) + 1 + h.place_word_count) * 4 ||
+      h.inverted_index_bytes != (std::uint64_t(h.vocab_word_count) + 1 + h.place_word_count) * 4)
+    return "place-recognition section sizes do not match its counts";
+  return nullptr;
+}
+
 bool encode_record(std::uint32_t node, const MapLandmark* lms, std::size_t n, const PatchRef& ref,
                    const PatchLandmark* patches, std::size_t n_patches, std::uint8_t* out, std::size_t& bytes) {
   bytes = 0;

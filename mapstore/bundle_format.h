@@ -1,8 +1,9 @@
 #pragma once
 // The pod's compressed experience map (docs/MAP_BUNDLE.md): only what localisation needs, little-endian,
 // with a checksummed header, a node table, the graph in the very layout core searches (GraphEdge), path
-// memory, and one quantised, checksummed record per node (its point landmarks, its reference to a place,
-// and a place's patch detectors). Shared by the host writer and the pod loader.
+// memory, one quantised, checksummed record per node (its point landmarks, its reference to a place,
+// and a place's patch detectors), and the place-recognition section (the vocabulary, the Chow–Liu tree
+// and the FAB-MAP place index, read in place). Shared by the host writer and the pod loader.
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
@@ -10,6 +11,8 @@
 #include "core/graph/graph_view.h"
 #include "core/localise/map_landmark.h"
 #include "core/patch/patch_detector.h"
+#include "core/place/fabmap.h"
+#include "core/place/vocabulary.h"
 #include "mapstore/patch_blob.h"
 
 namespace dub4::mapstore::bundle {
@@ -19,8 +22,11 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the bundle is read in 
 constexpr char kMagic[8] = {'D', 'U', 'B', '4', 'M', 'A', 'P', '\x1a'};
 // 2: every point cue (node records carry SURF's 64-byte descriptors and five per-type counts).
 // 3: the patch detectors (every record ends with its place reference, a place's with its bank).
-// Older bundles (1: BRIEF-gray only; 2: no patch detectors) are refused: re-export them from the host map.
-constexpr std::uint16_t kFormatVersion = 3;
+// 4: the place-recognition section (vocabulary, Chow–Liu tree, each node's words, the inverted index).
+// Older bundles (1: BRIEF-gray only; 2: no patch detectors; 3: no place recognition) are refused:
+// re-export them from the host map.
+constexpr std::uint16_t kFormatVersion = 4;
+constexpr std::uint64_t kPlaceSectionAlign = 16;  // alignof(VocabNode): the section is read in place
 constexpr std::uint32_t kMaxLandmarksPerNode = 65535;  // point landmarks and patch detectors together
 constexpr std::uint32_t kNoPlace = 0xFFFFFFFFu;
 
@@ -47,11 +53,33 @@ struct Header {
   std::uint32_t max_node_patches;    // largest patch bank of a place: sizes the pod's bank slots
   std::uint32_t patch_count;         // patch detectors over all places
   std::uint32_t patch_place_count;   // nodes holding a patch bank
-  std::uint32_t reserved;            // 0
+  // The place-recognition section (every count and size 0, place_offset == file_bytes: none).
+  std::uint32_t vocab_node_count;    // VocabNode records
+  std::uint32_t vocab_word_count;    // the vocabulary's words (= ChowLiuNode records)
+  std::uint32_t place_word_count;    // entries of place_words (= of word_places): every node's words
+  std::uint32_t vocabulary_crc;
+  std::uint64_t place_offset;        // kPlaceSectionAlign-aligned; the section runs to the end of the file
+  std::uint64_t vocabulary_bytes;    // vocab_node_count x 80
+  std::uint64_t tree_bytes;          // vocab_word_count x 16
+  std::uint64_t place_words_bytes;   // u32 place_begin[node_count + 1], u32 place_words[place_word_count]
+  std::uint64_t inverted_index_bytes;  // u32 word_begin[vocab_word_count + 1], u32 word_places[place_word_count]
+  std::uint32_t tree_crc;
+  std::uint32_t place_words_crc;
+  std::uint32_t inverted_index_crc;
   std::uint32_t header_crc;  // CRC-32 of every byte before it
 };
-static_assert(sizeof(Header) == 120 && offsetof(Header, header_crc) == 116 && offsetof(Header, max_node_patches) == 100,
+static_assert(sizeof(Header) == 184 && offsetof(Header, header_crc) == 180 && offsetof(Header, max_node_patches) == 100 &&
+                  offsetof(Header, place_offset) == 128,
               "bundle header layout");
+
+// The place-recognition section's parts, as offsets from the file's start (from a header whose sizes
+// agree with its counts: place_section_fault).
+struct PlaceSectionLayout {
+  std::uint64_t vocabulary, tree, place_begin, place_words, word_begin, word_places, end;
+};
+PlaceSectionLayout place_section_layout(const Header& h);
+// Why the header's section sizes disagree with its counts, or nullptr.
+const char* place_section_fault(const Header& h);
 
 struct NodeEntry {
   std::uint64_t record_offset;

@@ -37,6 +37,8 @@ Result BundleWriter::open(const std::string& path, std::uint64_t revision, std::
                           std::uint32_t experience_count, std::uint32_t node_count) {
   path_ = path;
   partial_ = path + ".partial";
+  header_ = bundle::Header{};
+  pos_ = 0;
   errno = 0;
   f_ = std::fopen(partial_.c_str(), "wb");
   if (!f_) return Result::error(partial_ + ": cannot create: " + std::strerror(errno));
@@ -87,11 +89,26 @@ Result BundleWriter::add_node(std::uint32_t experience, std::uint32_t sequence, 
 }
 
 Result BundleWriter::finish(const std::vector<std::uint32_t>& offsets, const std::vector<GraphEdge>& edges,
-                            const std::vector<bundle::PathEdge>& paths) {
+                            const std::vector<bundle::PathEdge>& paths, const PlaceSection* places) {
   if (!f_) return Result::error(partial_ + ": bundle not open");
   if (table_.size() != header_.node_count || offsets.size() != header_.node_count + std::size_t(1) ||
       offsets.back() != edges.size())
     return fail("graph does not match the nodes written");
+  if (places) {
+    const VocabularyView& v = places->vocabulary;
+    const PlaceIndexView& x = places->index;
+    errno = 0;
+    if (v.empty()) return fail("place recognition without a vocabulary");
+    if (const char* why = check_vocabulary(v)) return fail(std::string("vocabulary: ") + why);
+    if (x.word_count != v.word_count)
+      return fail("the place index has " + std::to_string(x.word_count) + " words, the vocabulary " +
+                  std::to_string(v.word_count));
+    if (x.place_count != header_.node_count)
+      return fail("the place index has " + std::to_string(x.place_count) + " places, the bundle " +
+                  std::to_string(header_.node_count) + " nodes");
+    if (const char* why = check_chow_liu(x.tree, x.word_count)) return fail(std::string("Chow-Liu tree: ") + why);
+    if (const char* why = check_place_index(x)) return fail(std::string("place index: ") + why);
+  }
   for (std::size_t i = 0; i < place_of_.size(); ++i)
     if (place_of_[i] != bundle::kNoPlace && !holds_patches_[place_of_[i]])
       return fail("node " + std::to_string(i) + " references place " + std::to_string(place_of_[i]) +
@@ -107,6 +124,29 @@ Result BundleWriter::finish(const std::vector<std::uint32_t>& offsets, const std
   header_.path_offset = pos_;
   header_.path_edge_count = std::uint32_t(paths.size());
   if (auto r = write(paths.data(), paths.size() * sizeof(bundle::PathEdge), &header_.path_crc); !r) return r;
+  if (places) {
+    const VocabularyView& v = places->vocabulary;
+    const PlaceIndexView& x = places->index;
+    const std::uint64_t align = (bundle::kPlaceSectionAlign - pos_ % bundle::kPlaceSectionAlign) % bundle::kPlaceSectionAlign;
+    const std::uint8_t zeros[bundle::kPlaceSectionAlign] = {};
+    if (auto r = write(zeros, align, nullptr); !r) return r;
+    header_.place_offset = pos_;
+    header_.vocab_node_count = v.node_count;
+    header_.vocab_word_count = v.word_count;
+    header_.place_word_count = x.place_begin[x.place_count];
+    header_.vocabulary_bytes = std::uint64_t(v.node_count) * sizeof(VocabNode);
+    header_.tree_bytes = std::uint64_t(v.word_count) * sizeof(ChowLiuNode);
+    header_.place_words_bytes = (std::uint64_t(x.place_count) + 1 + header_.place_word_count) * 4;
+    header_.inverted_index_bytes = (std::uint64_t(x.word_count) + 1 + header_.place_word_count) * 4;
+    if (auto r = write(v.nodes, header_.vocabulary_bytes, &header_.vocabulary_crc); !r) return r;
+    if (auto r = write(x.tree, header_.tree_bytes, &header_.tree_crc); !r) return r;
+    if (auto r = write(x.place_begin, (std::size_t(x.place_count) + 1) * 4, &header_.place_words_crc); !r) return r;
+    if (auto r = write(x.place_words, std::size_t(header_.place_word_count) * 4, &header_.place_words_crc); !r) return r;
+    if (auto r = write(x.word_begin, (std::size_t(x.word_count) + 1) * 4, &header_.inverted_index_crc); !r) return r;
+    if (auto r = write(x.word_places, std::size_t(header_.place_word_count) * 4, &header_.inverted_index_crc); !r) return r;
+  } else {
+    header_.place_offset = pos_;  // no section
+  }
   header_.file_bytes = pos_;
   header_.header_crc = crc32(&header_, offsetof(bundle::Header, header_crc));
   errno = 0;

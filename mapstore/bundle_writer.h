@@ -1,6 +1,7 @@
 #pragma once
 // Writes a pod map bundle (bundle_format.h) as a stream, so a map far larger than memory can be
-// exported: nodes one by one in index order, then the graph and path memory. The file appears under
+// exported: nodes one by one in index order, then the graph, path memory and the place-recognition
+// section. The file appears under
 // its name only when finish() succeeded (written as NAME.partial, fsync'd, renamed): a failed export
 // never replaces a bundle the pod could still use.
 #include <cstdint>
@@ -12,6 +13,13 @@
 #include "mapstore/map_db.h"
 
 namespace dub4::mapstore {
+
+// The place-recognition section of a bundle (docs/MAP_BUNDLE.md): the vocabulary and the place index
+// over the bundle's nodes (place == node index; index.tree is the Chow–Liu tree).
+struct PlaceSection {
+  VocabularyView vocabulary;
+  PlaceIndexView index;
+};
 
 class BundleWriter {
  public:
@@ -30,10 +38,13 @@ class BundleWriter {
   Result add_node(std::uint32_t experience, std::uint32_t sequence, const MapLandmark* landmarks, std::size_t n) {
     return add_node(experience, sequence, landmarks, n, bundle::PatchRef{}, nullptr, 0);
   }
-  // offsets/edges: the graph over node indices (GraphArrays layout), edges in both directions. Fails
-  // if a node's place holds no patch detectors.
+  // offsets/edges: the graph over node indices (GraphArrays layout), edges in both directions. places
+  // (nullable: a bundle without place recognition) must hold one place per node, and pass
+  // check_vocabulary, check_chow_liu and check_place_index. Fails if a node's place holds no patch
+  // detectors.
   Result finish(const std::vector<std::uint32_t>& offsets, const std::vector<GraphEdge>& edges,
-                const std::vector<bundle::PathEdge>& paths);
+                const std::vector<bundle::PathEdge>& paths, const PlaceSection* places = nullptr);
+  const bundle::Header& header() const { return header_; }  // complete after finish()
   std::uint64_t bytes_written() const { return pos_; }
 
  private:

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "mapstore/bundle_writer.h"
+#include "mapstore/vocabulary_file.h"
 
 namespace dub4::mapstore {
 
@@ -40,11 +41,17 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
     return r;
   std::vector<std::int64_t> places;  // nodes holding a patch bank, by id
   if (auto r = db.patch_places(places); !r) return r;
+  PlaceVocabulary vocabulary;
+  bool with_places = false;
+  if (auto r = db.vocabulary(vocabulary, with_places); !r) return r;
+  std::vector<std::vector<std::uint32_t>> words(with_places ? nodes.size() : 0);
+  std::vector<SurfDescriptor> scratch;
   std::vector<StoredLandmark> lms;
   std::vector<PatchLandmark> bank;
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     const std::int64_t id = nodes[i].id;
     if (auto r = db.landmarks(id, lms); !r) return r;
+    if (with_places) landmark_words(vocabulary.view(), lms.data(), lms.size(), scratch, words[i]);
     const long e = experience_index(nodes[i].experience);
     if (e < 0) return Result::error("node " + std::to_string(id) + " has no experience");
     if (auto r = db.patch_bank(id, bank); !r) return r;
@@ -83,7 +90,21 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
     const auto dense = std::lower_bound(path_ids.begin(), path_ids.end(), p.path) - path_ids.begin();
     path_edges.push_back({std::uint32_t(dense), std::uint32_t(a), std::uint32_t(b)});
   }
-  if (auto r = w.finish(g.offsets, g.edges, path_edges); !r) return r;
+  PlaceIndex index;
+  PlaceSection section;
+  if (with_places) {
+    index = build_place_index(vocabulary.tree, vocabulary.vocabulary.word_count, words);
+    words = {};
+    section = {vocabulary.view(), index.view()};
+  }
+  if (auto r = w.finish(g.offsets, g.edges, path_edges, with_places ? &section : nullptr); !r) return r;
+  const bundle::Header& h = w.header();
+  rep.vocabulary_words = h.vocab_word_count;
+  rep.place_words = h.place_word_count;
+  rep.vocabulary_bytes = h.vocabulary_bytes;
+  rep.tree_bytes = h.tree_bytes;
+  rep.place_words_bytes = h.place_words_bytes;
+  rep.inverted_index_bytes = h.inverted_index_bytes;
   rep.bytes = w.bytes_written();
   rep.nodes = std::uint32_t(nodes.size());
   rep.experiences = std::uint32_t(exps.size());

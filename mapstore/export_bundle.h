@@ -1,8 +1,10 @@
 #pragma once
 // Host map (SQLite) -> pod map bundle: every node's landmarks quantised, its place reference and a
 // place's patch detectors (a place without a reference of its own is its own place), the graph, path
-// memory, the map revision and the calibration hash. Streams node by node, so memory stays small for
-// any map.
+// memory, the map revision and the calibration hash, and, when the map holds a vocabulary, the
+// place-recognition section: every node a place, its words those of its SURF landmarks
+// (landmark_words), indexed with build_place_index. Streams node by node; only the nodes' word lists
+// (4 bytes a word) are held until the end.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -17,6 +19,10 @@ struct ExportReport {
   std::uint32_t nodes = 0, experiences = 0, edges = 0, path_edges = 0;
   std::uint64_t revision = 0, calib_hash = 0;
   double odometry_m = 0;  // summed length of every experience's odometry chain
+  // Place recognition (all 0 without a vocabulary): the vocabulary's words, and each part's bytes.
+  std::uint32_t vocabulary_words = 0;
+  std::uint64_t place_words = 0;  // words over all nodes
+  std::uint64_t vocabulary_bytes = 0, tree_bytes = 0, place_words_bytes = 0, inverted_index_bytes = 0;
 };
 
 // progress(done, total) is called now and then (nullable).

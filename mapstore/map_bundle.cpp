@@ -122,6 +122,8 @@ void MapBundle::close() {
   map_ = nullptr;
   fd_ = -1;
   table_ = nullptr, offsets_ = nullptr, edges_ = nullptr, paths_ = nullptr;
+  vocabulary_ = VocabularyView{};
+  places_ = PlaceIndexView{};
   index_.clear();
   for (Slot& s : slots_) s.used = false;
   bank_index_.clear();
@@ -164,7 +166,9 @@ BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash
                        "format version %u, this build reads %u%s: re-export it from its host map with "
                        "`dub4-map export` (rebuild the map with `dub4-map build` for every cue)",
                        header_.format_version, bundle::kFormatVersion,
-                       header_.format_version < bundle::kFormatVersion ? " (older bundles have no patch detectors)" : ""));
+                       header_.format_version < 3   ? " (older bundles have no patch detectors)"
+                       : header_.format_version < 4 ? " (older bundles have no place recognition)"
+                                                    : ""));
   if (size < sizeof(bundle::Header))
     return fail(status(BundleError::Truncated, "file is %llu bytes, shorter than the header", (unsigned long long)size));
   if (auto s = read_at(0, &header_, sizeof header_); !s) return fail(s);
@@ -194,8 +198,12 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
   const std::uint64_t graph_end = h.graph_offset + (std::uint64_t(h.node_count) + 1) * 4 +
                                   std::uint64_t(h.edge_count) * sizeof(GraphEdge);
   const std::uint64_t path_end = h.path_offset + std::uint64_t(h.path_edge_count) * sizeof(bundle::PathEdge);
+  if (const char* why = bundle::place_section_fault(h)) return status(BundleError::Corrupt, "%s", why);
+  const bundle::PlaceSectionLayout place = bundle::place_section_layout(h);
+  const bool has_places = h.vocab_node_count > 0;
   if (h.node_table_offset < sizeof h || h.node_table_offset % 8 || table_end != h.graph_offset || graph_end != h.path_offset ||
-      path_end != size)
+      h.place_offset < path_end || h.place_offset - path_end >= (has_places ? bundle::kPlaceSectionAlign : 1) ||
+      place.end != size)
     return status(BundleError::Corrupt, "section offsets inconsistent");
   // Map from the node table to the end; records stay unmapped and are read on demand.
   const std::uint64_t page = std::uint64_t(::sysconf(_SC_PAGESIZE));
@@ -220,6 +228,27 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
     return status(BundleError::Checksum, "node table checksum mismatch");
   if (crc32(offsets_, graph_end - h.graph_offset) != h.graph_crc) return status(BundleError::Checksum, "graph checksum mismatch");
   if (crc32(paths_, path_end - h.path_offset) != h.path_crc) return status(BundleError::Checksum, "path memory checksum mismatch");
+  if (has_places) {
+    const auto* vocab = reinterpret_cast<const VocabNode*>(p + place.vocabulary);
+    const auto* tree = reinterpret_cast<const ChowLiuNode*>(p + place.tree);
+    const auto* place_begin = reinterpret_cast<const std::uint32_t*>(p + place.place_begin);
+    const auto* word_begin = reinterpret_cast<const std::uint32_t*>(p + place.word_begin);
+    if (crc32(vocab, h.vocabulary_bytes) != h.vocabulary_crc) return status(BundleError::Checksum, "vocabulary checksum mismatch");
+    if (crc32(tree, h.tree_bytes) != h.tree_crc) return status(BundleError::Checksum, "Chow-Liu tree checksum mismatch");
+    if (crc32(place_begin, h.place_words_bytes) != h.place_words_crc)
+      return status(BundleError::Checksum, "place words checksum mismatch");
+    if (crc32(word_begin, h.inverted_index_bytes) != h.inverted_index_crc)
+      return status(BundleError::Checksum, "inverted index checksum mismatch");
+    const VocabularyView v{vocab, h.vocab_node_count, h.vocab_word_count};
+    const PlaceIndexView x{h.vocab_word_count, h.node_count, tree, place_begin,
+                           reinterpret_cast<const std::uint32_t*>(p + place.place_words), word_begin,
+                           reinterpret_cast<const std::uint32_t*>(p + place.word_places)};
+    if (const char* why = check_vocabulary(v)) return status(BundleError::Corrupt, "vocabulary: %s", why);
+    if (const char* why = check_chow_liu(tree, h.vocab_word_count)) return status(BundleError::Corrupt, "Chow-Liu tree: %s", why);
+    if (const char* why = check_place_index(x)) return status(BundleError::Corrupt, "place index: %s", why);
+    vocabulary_ = v;
+    places_ = x;
+  }
   for (std::uint32_t n = 0; n < h.node_count; ++n) {
     const bundle::NodeEntry& e = table_[n];
     if (e.record_offset < sizeof h || e.record_offset + e.record_bytes > h.node_table_offset ||
@@ -247,6 +276,12 @@ void MapBundle::release_pages() {
     ++paging_.release_failures;
     paging_.last_errno = errno;
   }
+}
+
+bool MapBundle::place_recognition(VocabularyView& vocabulary, PlaceIndexView& index) const {
+  vocabulary = vocabulary_;
+  index = places_;
+  return !vocabulary_.empty();
 }
 
 GraphView MapBundle::graph() const { return {offsets_, edges_, offsets_ ? header_.node_count : 0}; }

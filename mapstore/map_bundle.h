@@ -5,8 +5,9 @@
 // the robot become resident. Node landmarks are read on demand into a node cache of fixed capacity set
 // at construction, so memory is bounded by the configuration whatever the size of the map. The patch
 // detectors of the places the cached nodes reference are read into a bank cache of their own, also of
-// fixed capacity.
-// After open(), prefetch()/node() never allocate. Not thread-safe: prefetch between localisation
+// fixed capacity. The place-recognition section (vocabulary, Chow–Liu tree, place index) is mapped too
+// and checked at open; place_recognition() hands out views into the mapping, no copies.
+// After open(), prefetch()/node()/place_recognition() never allocate. Not thread-safe: prefetch between localisation
 // rounds; workers may read cached nodes concurrently while nothing is being prefetched.
 #include <cstddef>
 #include <cstdint>
@@ -97,7 +98,13 @@ class MapBundle {
   std::uint32_t cached_patch_banks() const { return std::uint32_t(bank_index_.size()); }
   std::uint64_t cache_bytes() const;  // memory the cache reserved at construction
   const PagingCounters& paging() const { return paging_; }
-  // The mapped part of the file (node table, graph, path memory); null when closed.
+  // FAB-MAP's inputs, read in place (views into the mapping, valid until close(); place p is node p):
+  // the vocabulary, and the place index over every node with the Chow–Liu tree. False (views left
+  // empty) when no bundle is open or it has no place recognition (exported from a map without a
+  // vocabulary). open() checked them (check_vocabulary, check_chow_liu, check_place_index).
+  bool place_recognition(VocabularyView& vocabulary, PlaceIndexView& index) const;
+
+  // The mapped part of the file (node table, graph, path memory, place recognition); null when closed.
   const void* mapping() const { return map_; }
   std::size_t mapping_bytes() const { return map_bytes_; }
 
@@ -122,6 +129,8 @@ class MapBundle {
   const std::uint32_t* offsets_ = nullptr;
   const GraphEdge* edges_ = nullptr;
   const bundle::PathEdge* paths_ = nullptr;
+  VocabularyView vocabulary_;  // empty: no place recognition
+  PlaceIndexView places_;
 
   struct Slot {
     CachedNode node;

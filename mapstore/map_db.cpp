@@ -2,6 +2,8 @@
 
 #include <sqlite3.h>
 
+#include "mapstore/vocabulary_file.h"
+
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
@@ -47,6 +49,11 @@ CREATE TABLE patch_refs (
   node INTEGER PRIMARY KEY REFERENCES nodes(id) ON DELETE CASCADE,
   place INTEGER NOT NULL REFERENCES nodes(id) ON DELETE CASCADE, transform BLOB NOT NULL CHECK (length(transform) = 96));
 CREATE INDEX patch_refs_place ON patch_refs(place);
+)sql",
+    // 4: the place-recognition vocabulary (vocabulary_file.h's bytes), at most one. Maps before it have
+    // none: `dub4-map build --vocab` gives them one.
+    R"sql(
+CREATE TABLE vocabulary (id INTEGER PRIMARY KEY CHECK (id = 1), blob BLOB NOT NULL);
 )sql",
 };
 constexpr int kMigrationCount = int(sizeof(kMigrations) / sizeof(kMigrations[0]));
@@ -235,6 +242,29 @@ Result MapDb::put_patch_ref(std::int64_t node, std::int64_t place, const Eigen::
   sqlite3_bind_int64(st.s, 2, place);
   sqlite3_bind_blob(st.s, 3, tf, sizeof tf, SQLITE_TRANSIENT);
   if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": patch reference: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::put_vocabulary(const PlaceVocabulary& v) {
+  std::vector<std::uint8_t> blob;
+  if (auto r = encode_vocabulary(v, blob); !r) return Result::error(path_ + ": " + r.message);
+  Stmt st(db_, "INSERT OR REPLACE INTO vocabulary (id, blob) VALUES (1, ?)");
+  sqlite3_bind_blob(st.s, 1, blob.data(), int(blob.size()), SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return Result::error(path_ + ": vocabulary: " + sqlite3_errmsg(db_));
+  return {};
+}
+
+Result MapDb::vocabulary(PlaceVocabulary& out, bool& found) const {
+  out = PlaceVocabulary{};
+  found = false;
+  Stmt st(db_, "SELECT blob FROM vocabulary WHERE id = 1");
+  if (!st) return Result::error(path_ + ": " + sqlite3_errmsg(db_));
+  if (sqlite3_step(st.s) != SQLITE_ROW) return {};
+  if (auto r = decode_vocabulary(static_cast<const std::uint8_t*>(sqlite3_column_blob(st.s, 0)),
+                                 std::size_t(sqlite3_column_bytes(st.s, 0)), path_ + ": map vocabulary", out);
+      !r)
+    return r;
+  found = true;
   return {};
 }
 
@@ -507,6 +537,11 @@ Result MapDb::verify() const {
       if (sqlite3_column_bytes(refs.s, 2) != kTransformBytes || !rigid(transform_from_blob(sqlite3_column_blob(refs.s, 2))))
         return Result::error(which + ": T_node_place is not a rigid transform");
     }
+  }
+  {
+    PlaceVocabulary v;
+    bool found = false;
+    if (auto r = vocabulary(v, found); !r) return r;
   }
   // Graph connectivity: every experience is one chain, each node joined to the next by odometry.
   Stmt chain(db_, R"sql(

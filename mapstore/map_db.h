@@ -3,7 +3,8 @@
 // and covariances, landmark BLOBs per node, paths, and the patch detectors of places (thesis ch. 6).
 // Versioned with PRAGMA user_version and forward migrations; WAL journal with synchronous=NORMAL
 // (never OFF), foreign keys on, and every write in a transaction so a crash leaves only whole
-// experiences. Knows nothing of hal.
+// experiences. The map also holds the place-recognition vocabulary it is exported with
+// (vocabulary_file.h). Knows nothing of hal.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
@@ -25,7 +26,10 @@ struct Result {
 };
 
 // 2: experiences.cues (the point cues). 3: patch_banks and patch_refs (the patch detectors).
-constexpr int kSchemaVersion = 3;
+// 4: vocabulary (the place-recognition vocabulary and Chow-Liu tree).
+constexpr int kSchemaVersion = 4;
+
+struct PlaceVocabulary;  // vocabulary_file.h
 
 struct ExperienceInfo {
   std::int64_t id = 0;
@@ -94,6 +98,11 @@ class MapDb {
   Result patch_ref(std::int64_t node, std::int64_t& place, Eigen::Isometry3d& T_node_place, bool& found) const;
   Result patch_places(std::vector<std::int64_t>& out) const;  // the nodes holding a bank, by id
   Result patch_detector_count(std::int64_t& n) const;         // over every bank
+  // The place-recognition vocabulary (one per map, vocabulary_file.h's bytes): put replaces it (in the
+  // open experience's transaction when one is open); it is not an experience, so the revision stays.
+  // found is false for a map without one (every map before schema 4).
+  Result put_vocabulary(const PlaceVocabulary& v);
+  Result vocabulary(PlaceVocabulary& out, bool& found) const;
   Result load_graph(GraphArrays& out) const;
   Result nodes(std::vector<NodeInfo>& out) const;
   // Path memory (thesis §5.3): one path per outing, its edges in recording order; one transaction.
@@ -105,8 +114,8 @@ class MapDb {
   // Bytes on disk per table and index (SQLite's dbstat), largest first.
   Result bytes_by_table(std::vector<std::pair<std::string, std::int64_t>>& out) const;
   // Schema, foreign keys, landmark and patch bank checksums, patch references (to a node with a bank,
-  // by a rigid transform) and graph connectivity (each experience one odometry chain); the first fault
-  // found is reported.
+  // by a rigid transform), the vocabulary (decode_vocabulary's checks) and graph connectivity (each
+  // experience one odometry chain); the first fault found is reported.
   Result verify() const;
 
  private:

@@ -6,6 +6,8 @@
 //   verify host.db               schema, foreign keys, landmark checksums; non-zero exit on a fault
 //   merge JOURNAL --map host.db  bring a pod journal's experiences and path memory into the map
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
+//   vocab --out FILE MAP.db...   train the place-recognition vocabulary and Chow-Liu tree on the maps'
+//                                SURF landmarks (docs/PLACE_RECOGNITION.md)
 #include <algorithm>
 #include <cstddef>
 #include <cstdio>
@@ -25,6 +27,7 @@
 #include "firmware/config/cli_flags.h"
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
+#include "tools/common/vocab_stage.h"
 
 namespace {
 
@@ -34,8 +37,12 @@ namespace cli = dub4::cli;
 struct Options {
   std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
   std::string map, out, calib;
+  std::string vocab = "none";  // the shipped vocabulary once it is trained (dub4::host::shipped_vocabulary_path())
+  bool vocab_given = false;  // --vocab on the command line: it replaces the map's own
   bool json = false;
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
+  dub4::host::VocabTrainConfig train;
+  std::uint64_t max_descriptors = 0;
 };
 
 cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, int max) {
@@ -53,11 +60,21 @@ cli::Command build_command(Options& o) {
   return with_inputs({"dub4-map build", "",
                       "runs VO over each stereo log and appends it to the map as one experience (one node per metre,\n"
                       "odometry edges with VO covariances, the nodes' landmarks, loop closures into the map it joins);\n"
-                      "each experience in one transaction",
+                      "each experience in one transaction. Without a log, only --vocab: gives the map that vocabulary",
                       {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map)),
-                       dub4::host::cues_flag(o.cues)},
+                       dub4::host::cues_flag(o.cues),
+                       cli::custom("--vocab", "FILE",
+                                   "the place-recognition vocabulary the map keeps (dub4-map vocab); a map that has one "
+                                   "keeps it unless --vocab is given; none: store none",
+                                   o.vocab,
+                                   [&o](const std::string& v, std::string& e) {
+                                     if (v.empty()) return e = "--vocab: empty path", false;
+                                     o.vocab = v;
+                                     o.vocab_given = true;
+                                     return true;
+                                   })},
                       nullptr, 0, 0},
-                     o, "LOG...", 1, -1);
+                     o, "[LOG...]", 0, -1);
 }
 
 cli::Command export_command(Options& o) {
@@ -68,17 +85,38 @@ cli::Command export_command(Options& o) {
 }
 
 cli::Command info_command(Options& o) {
-  return with_inputs({"dub4-map info", "", "experiences, nodes, edges, landmarks and bytes of a host map or a bundle",
+  return with_inputs({"dub4-map info", "",
+                      "experiences, nodes, edges, landmarks and bytes of a host map or a bundle; words, bytes and\n"
+                      "provenance of a vocabulary file",
                       {cli::flag("--json", "print one JSON object", o.json)}, nullptr, 0, 0},
-                     o, "host.db|pod.dub4map", 1, 1);
+                     o, "host.db|pod.dub4map|FILE.d4voc", 1, 1);
 }
 
 cli::Command verify_command(Options& o) {
   return with_inputs({"dub4-map verify", "",
-                      "checks schema, foreign keys and landmark checksums (host map) or every record (bundle);\n"
-                      "non-zero exit on a fault",
+                      "checks schema, foreign keys and landmark checksums (host map), every record (bundle) or\n"
+                      "every section (vocabulary); non-zero exit on a fault",
                       {}, nullptr, 0, 0},
-                     o, "host.db|pod.dub4map", 1, 1);
+                     o, "host.db|pod.dub4map|FILE.d4voc", 1, 1);
+}
+
+cli::Command vocab_command(Options& o) {
+  auto& v = o.train.vocabulary;
+  return with_inputs(
+      {"dub4-map vocab", "",
+       "trains the place-recognition vocabulary (hierarchical k-means over the SURF descriptors of every node's\n"
+       "landmarks, both SURF cues) and the Chow-Liu tree over the nodes' word bags, on the given host maps, and\n"
+       "writes them to one file (docs/PLACE_RECOGNITION.md). Use maps of a world the evaluation does not use.",
+       {cli::required(cli::value("--out", "FILE.d4voc", "the vocabulary file to write", o.out)),
+        cli::value("--branching", "K", "children per vocabulary node (k of each k-means)", v.branching, 2, 64),
+        cli::value("--depth", "D", "levels below the root: up to K^D words", v.depth, 1, 8),
+        cli::value("--iterations", "N", "Lloyd iterations per k-means", v.iterations, 1, 100),
+        cli::value("--seed", "S", "k-means++ seeding", v.seed, 0, UINT64_MAX),
+        cli::value("--max-descriptors", "N", "k-means trains on at most N descriptors, evenly strided (0: all)",
+                   o.max_descriptors, 0, UINT64_MAX),
+        cli::value("--note", "TEXT", "added to the file's provenance (how the training logs were made)", o.train.note)},
+       nullptr, 0, 0},
+      o, "MAP.db...", 1, -1);
 }
 
 cli::Command merge_command(Options& o) {
@@ -94,11 +132,20 @@ cli::Command merge_command(Options& o) {
                      o, "JOURNAL", 1, 1);
 }
 
-int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kFeatureTypeCount]) {
+int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kFeatureTypeCount],
+          const std::string& vocab, bool vocab_given) {
   dub4::mapstore::MapDb db;
   if (auto r = db.open(map_path, true); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
+  }
+  if (vocab != "none") {
+    std::string what;
+    if (auto r = dub4::host::give_map_vocabulary(db, vocab, vocab_given, what); !r) {
+      std::fprintf(stderr, "dub4-map: %s (nothing built)\n", r.message.c_str());
+      return 1;
+    }
+    if (!what.empty()) std::printf("%s: %s\n", map_path.c_str(), what.c_str());
   }
   const dub4::host::PngDecoder png;
   dub4::host::BuildConfig config;  // the pod's defaults (VoConfig{}, PointCueConfig{}), with --cues
@@ -150,6 +197,76 @@ int export_map(const std::string& map_path, const std::string& out) {
               (unsigned long long)rep.patch_detectors, rep.patch_places,
               (unsigned long long)rep.bytes, rep.nodes ? double(rep.bytes) / rep.nodes : 0.0, per_m, rep.odometry_m,
               (unsigned long long)rep.revision, dub4::host::hex64(rep.calib_hash).c_str());
+  if (rep.vocabulary_words)
+    std::printf("%s: place recognition: %u words, %llu node words; vocabulary %llu, tree %llu, word lists %llu, inverted "
+                "index %llu bytes\n",
+                out.c_str(), rep.vocabulary_words, (unsigned long long)rep.place_words,
+                (unsigned long long)rep.vocabulary_bytes, (unsigned long long)rep.tree_bytes,
+                (unsigned long long)rep.place_words_bytes, (unsigned long long)rep.inverted_index_bytes);
+  else
+    std::printf("%s: no place recognition (the map holds no vocabulary: dub4-map build --vocab)\n", out.c_str());
+  return 0;
+}
+
+int vocab(const std::vector<std::string>& maps, const std::string& out, dub4::host::VocabTrainConfig config,
+          std::uint64_t max_descriptors) {
+  config.max_descriptors = std::size_t(max_descriptors);
+  dub4::mapstore::PlaceVocabulary v;
+  dub4::host::VocabTrainSummary sum;
+  dub4::mapstore::Result r = dub4::host::train_place_vocabulary_with_progress(maps, config, v, sum);
+  if (r) r = dub4::mapstore::write_vocabulary_file(out, v);
+  if (!r) {
+    std::fprintf(stderr, "dub4-map: %s (%s not written)\n", r.message.c_str(), out.c_str());
+    return 1;
+  }
+  const std::size_t vocab_bytes = v.vocabulary.nodes.size() * sizeof(dub4::VocabNode);
+  const std::size_t tree_bytes = v.tree.size() * sizeof(dub4::ChowLiuNode);
+  std::printf("%s: %u words (%u vocabulary nodes, branching %d, depth %d) from %zu of %zu SURF descriptors of %zu nodes "
+              "(%zu experiences, %zu maps); Chow-Liu tree over %zu node bags (%.1f words a bag); %zu bytes (vocabulary "
+              "%zu, tree %zu, provenance %zu); read %.1f s, k-means %.1f s, bags %.1f s, Chow-Liu %.1f s\n",
+              out.c_str(), sum.words, sum.vocabulary_nodes, config.vocabulary.branching, config.vocabulary.depth,
+              sum.trained_on, sum.descriptors, sum.nodes, sum.experiences, sum.maps, sum.nodes,
+              sum.nodes ? double(sum.bag_words) / double(sum.nodes) : 0.0,
+              dub4::mapstore::kVocabularyHeaderBytes + vocab_bytes + tree_bytes + v.provenance.size(), vocab_bytes,
+              tree_bytes, v.provenance.size(), sum.read_seconds, sum.kmeans_seconds, sum.bags_seconds, sum.tree_seconds);
+  return 0;
+}
+
+bool is_vocabulary(const std::string& path) {
+  char magic[8] = {};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  const bool yes = f && std::fread(magic, 1, 8, f) == 8 && std::memcmp(magic, dub4::mapstore::kVocabularyMagic, 8) == 0;
+  if (f) std::fclose(f);
+  return yes;
+}
+
+int vocabulary_info(const std::string& path, bool json, bool verify) {
+  dub4::mapstore::PlaceVocabulary v;
+  if (auto r = dub4::mapstore::read_vocabulary_file(path, v); !r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
+  const std::size_t vocab_bytes = v.vocabulary.nodes.size() * sizeof(dub4::VocabNode);
+  const std::size_t tree_bytes = v.tree.size() * sizeof(dub4::ChowLiuNode);
+  if (verify) {
+    std::printf("%s: ok\n", path.c_str());
+  } else if (json) {
+    std::string prov;
+    for (const char c : v.provenance) {
+      if (c == '"' || c == '\\') prov += '\\', prov += c;
+      else if (c == '\n') prov += "\\n";
+      else if (static_cast<unsigned char>(c) < 0x20) prov += ' ';
+      else prov += c;
+    }
+    std::printf("{\"format\": \"d4voc\", \"format_version\": %u, \"words\": %u, \"vocabulary_nodes\": %zu, "
+                "\"vocabulary_bytes\": %zu, \"tree_bytes\": %zu, \"provenance\": \"%s\"}\n",
+                unsigned(dub4::mapstore::kVocabularyVersion), v.vocabulary.word_count, v.vocabulary.nodes.size(), vocab_bytes,
+                tree_bytes, prov.c_str());
+  } else {
+    std::printf("%s: dub4 vocabulary v%u: %u words, %zu nodes; vocabulary %zu bytes, Chow-Liu tree %zu bytes\n%s\n",
+                path.c_str(), unsigned(dub4::mapstore::kVocabularyVersion), v.vocabulary.word_count, v.vocabulary.nodes.size(),
+                vocab_bytes, tree_bytes, v.provenance.c_str());
+  }
   return 0;
 }
 
@@ -188,22 +305,36 @@ int bundle_info(const std::string& path, bool json, bool verify) {
   } else if (json) {
     std::printf("{\"format\": \"dub4map\", \"format_version\": %u, \"revision\": %llu, \"calib_hash\": \"%s\", "
                 "\"experiences\": %u, \"nodes\": %u, \"edges\": %u, \"loop_closures\": %u, \"landmarks\": %llu, "
-                "\"patch_detectors\": %u, \"patch_places\": %u, \"path_edges\": %u, \"bytes\": %llu}\n",
+                "\"patch_detectors\": %u, \"patch_places\": %u, \"path_edges\": %u, \"vocabulary_words\": %u, "
+                "\"place_words\": %u, \"vocabulary_bytes\": %llu, \"tree_bytes\": %llu, \"place_words_bytes\": %llu, "
+                "\"inverted_index_bytes\": %llu, \"bytes\": %llu}\n",
                 h.format_version, (unsigned long long)h.map_revision, dub4::host::hex64(h.calib_hash).c_str(), h.experience_count,
                 h.node_count, h.edge_count / 2, closures / 2, (unsigned long long)landmarks, h.patch_count,
-                h.patch_place_count, h.path_edge_count, (unsigned long long)h.file_bytes);
+                h.patch_place_count, h.path_edge_count, h.vocab_word_count, h.place_word_count,
+                (unsigned long long)h.vocabulary_bytes, (unsigned long long)h.tree_bytes,
+                (unsigned long long)h.place_words_bytes, (unsigned long long)h.inverted_index_bytes,
+                (unsigned long long)h.file_bytes);
   } else {
     std::printf("%s: dub4 map bundle v%u, revision %llu, calibration %s: %u experiences, %u nodes, %u edges (%u loop "
                 "closures), %llu landmarks, %u patch detectors at %u places, %u path edges, %llu bytes\n",
                 path.c_str(), h.format_version, (unsigned long long)h.map_revision, dub4::host::hex64(h.calib_hash).c_str(),
                 h.experience_count, h.node_count, h.edge_count / 2, closures / 2, (unsigned long long)landmarks,
                 h.patch_count, h.patch_place_count, h.path_edge_count, (unsigned long long)h.file_bytes);
+    if (h.vocab_node_count)
+      std::printf("  place recognition: %u words, %u node words; vocabulary %llu, tree %llu, word lists %llu, inverted "
+                  "index %llu bytes\n",
+                  h.vocab_word_count, h.place_word_count, (unsigned long long)h.vocabulary_bytes,
+                  (unsigned long long)h.tree_bytes, (unsigned long long)h.place_words_bytes,
+                  (unsigned long long)h.inverted_index_bytes);
+    else
+      std::printf("  no place recognition (exported from a map without a vocabulary)\n");
   }
   return 0;
 }
 
 int info(const std::string& path, bool json) {
   if (is_bundle(path)) return bundle_info(path, json, false);
+  if (is_vocabulary(path)) return vocabulary_info(path, json, false);
   dub4::mapstore::MapDb db;
   std::vector<dub4::mapstore::ExperienceInfo> exps;
   dub4::mapstore::GraphArrays g;
@@ -223,6 +354,9 @@ int info(const std::string& path, bool json) {
   std::vector<std::int64_t> places;
   if (r) r = db.patch_detector_count(patch_detectors);
   if (r) r = db.patch_places(places);
+  dub4::mapstore::PlaceVocabulary vocabulary;
+  bool has_vocabulary = false;
+  if (r) r = db.vocabulary(vocabulary, has_vocabulary);
   if (!r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
@@ -233,9 +367,9 @@ int info(const std::string& path, bool json) {
   for (const auto& [name, bytes] : sizes) total += bytes;
   if (json) {
     std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, \"patch_detectors\": %lld, "
-                "\"patch_places\": %zu, \"bytes\": %lld, \"bytes_by_table\": {",
+                "\"patch_places\": %zu, \"vocabulary_words\": %u, \"bytes\": %lld, \"bytes_by_table\": {",
                 exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors, places.size(),
-                (long long)total);
+                vocabulary.vocabulary.word_count, (long long)total);
     for (std::size_t i = 0; i < sizes.size(); ++i)
       std::printf("%s\"%s\": %lld", i ? ", " : "", sizes[i].first.c_str(), (long long)sizes[i].second);
     std::printf("}}\n");
@@ -243,6 +377,10 @@ int info(const std::string& path, bool json) {
     std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks, %lld patch detectors at %zu places, %lld bytes\n",
                 path.c_str(), exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors,
                 places.size(), (long long)total);
+    if (has_vocabulary)
+      std::printf("  vocabulary: %u words; %s\n", vocabulary.vocabulary.word_count, vocabulary.provenance.c_str());
+    else
+      std::printf("  no vocabulary (no place recognition in its bundles: dub4-map build --vocab)\n");
     for (const auto& [name, bytes] : sizes) std::printf("  %-28s %12lld bytes\n", name.c_str(), (long long)bytes);
   }
   return 0;
@@ -294,7 +432,7 @@ int usage_error(const std::string& what, const cli::Command* c = nullptr) { retu
 int main(int argc, char** argv) {
   Options o;
   const cli::Command commands[] = {build_command(o), export_command(o), info_command(o), verify_command(o),
-                                   merge_command(o)};
+                                   merge_command(o), vocab_command(o)};
   const std::string name = argc > 1 ? argv[1] : "";
   if (name == "--help" || name == "-h") {
     std::vector<const cli::Command*> all;
@@ -311,12 +449,16 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error, c);
-  if (name == "build") return build(o.inputs, o.map, o.cues);
+  if (name == "build" && o.inputs.empty() && !o.vocab_given)
+    return usage_error("dub4-map build: no log (without a log, name a --vocab to give the map)", c);
+  if (name == "build") return build(o.inputs, o.map, o.cues, o.vocab, o.vocab_given);
+  if (name == "vocab") return vocab(o.inputs, o.out, o.train, o.max_descriptors);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);
   if (name == "merge") return merge(o.inputs[0], o.map, o.calib);
   const std::string& path = o.inputs[0];  // verify
   if (is_bundle(path)) return bundle_info(path, false, true);
+  if (is_vocabulary(path)) return vocabulary_info(path, false, true);
   dub4::mapstore::MapDb db;
   dub4::mapstore::Result r = db.open(path, false);
   if (r) r = db.verify();

@@ -1,12 +1,14 @@
 // The pod's map bundle: what is written comes back within quantisation (patch detectors exactly), the
-// graph searched in place matches the host's, the node and patch bank caches stay within their
-// capacities, and every kind of bad file is refused with a named error.
+// graph searched in place matches the host's, the place-recognition section is read in place, the node
+// and patch bank caches stay within their capacities, and every kind of bad file is refused with a
+// named error.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <fstream>
 #include <random>
@@ -18,6 +20,7 @@
 #include "mapstore/export_bundle.h"
 #include "mapstore/map_bundle.h"
 #include "synthetic_graph.h"
+#include "synthetic_vocabulary.h"
 
 using namespace dub4;
 using namespace dub4::mapstore;
@@ -76,10 +79,24 @@ void expect_same_patches(const PatchLandmark* got, std::uint32_t count, const st
   }
 }
 
+// The place index of nodes [0, count) of node_landmarks(n, landmarks), as the exporter makes it.
+PlaceIndex fixture_places(const mapstore::PlaceVocabulary& v, std::uint32_t count, int landmarks) {
+  std::vector<std::vector<std::uint32_t>> words(count);
+  std::vector<SurfDescriptor> scratch;
+  for (std::uint32_t n = 0; n < count; ++n) {
+    const auto lms = node_landmarks(n, landmarks);
+    landmark_words(v.view(), lms.data(), lms.size(), scratch, words[n]);
+  }
+  return build_place_index(v.tree, v.vocabulary.word_count, words);
+}
+
 struct Fixture {
   test::SyntheticGraph g = test::make_synthetic_graph(3, 200, 10);
   std::string path = temp_path("map");
   int landmarks = 120;
+  // 16 x 16 words; every node a place, its words those of its 60 SURF landmarks.
+  mapstore::PlaceVocabulary vocabulary = test::synthetic_vocabulary(16, 2, 42);
+  PlaceIndex places;
   // Every tenth node of an experience is a place of 2..5 detectors; every node references the
   // nearest place of its experience, but for those of experience 2 at 7 m past a place.
   static bool is_place(std::uint32_t n) { return n % 10 == 0; }
@@ -91,7 +108,8 @@ struct Fixture {
   Eigen::Matrix<float, 3, 4> T_node_place(std::uint32_t n) const {
     return (g.T_world_node[n].inverse() * g.T_world_node[place_of(n)]).matrix().topRows<3>().cast<float>();
   }
-  Fixture() {
+  explicit Fixture(bool with_places = true) {
+    if (with_places) places = fixture_places(vocabulary, std::uint32_t(g.T_world_node.size()), landmarks);
     BundleWriter w;
     EXPECT_TRUE(w.open(path, 7, kCalib, 3, std::uint32_t(g.T_world_node.size())).ok);
     for (std::uint32_t n = 0; n < g.T_world_node.size(); ++n) {
@@ -102,10 +120,33 @@ struct Fixture {
       const auto bank = is_place(n) ? place_patches(n, bank_size(n)) : std::vector<PatchLandmark>{};
       EXPECT_TRUE(w.add_node(n / 200, n % 200, lms.data(), lms.size(), ref, bank.data(), bank.size()).ok);
     }
-    EXPECT_TRUE(w.finish(g.offsets, g.edges, {{0, 3, 4}, {0, 4, 205}}).ok);
+    const PlaceSection section{vocabulary.view(), places.view()};
+    const Result r = w.finish(g.offsets, g.edges, {{0, 3, 4}, {0, 4, 205}}, with_places ? &section : nullptr);
+    EXPECT_TRUE(r.ok) << r.message;
   }
   ~Fixture() { std::filesystem::remove(path); }
 };
+
+template <class T>
+std::vector<T> as_vector(const T* p, std::size_t n) {
+  return std::vector<T>(p, p + n);
+}
+
+bool inside(const void* p, std::size_t bytes, const MapBundle& b) {
+  const auto* m = static_cast<const char*>(b.mapping());
+  const auto* q = static_cast<const char*>(p);
+  return q >= m && q + bytes <= m + b.mapping_bytes();
+}
+
+// Header fields patched and its CRC recomputed, as a writer with a bug would.
+std::vector<char> with_header(std::vector<char> bytes, const std::function<void(bundle::Header&)>& edit) {
+  bundle::Header h;
+  std::memcpy(&h, bytes.data(), sizeof h);
+  edit(h);
+  h.header_crc = crc32(&h, offsetof(bundle::Header, header_crc));
+  std::memcpy(bytes.data(), &h, sizeof h);
+  return bytes;
+}
 
 std::vector<char> read_all(const std::string& p) {
   std::ifstream f(p, std::ios::binary);
@@ -172,6 +213,85 @@ TEST(MapBundle, RoundTripsWithinQuantisationAndSearchesInPlace) {
   EXPECT_EQ(b.header().patch_count, total);
   EXPECT_EQ(b.header().max_node_patches, 5u);
   EXPECT_EQ(b.header().landmark_count, 600u * 120u);
+  EXPECT_TRUE(b.verify_records().ok());
+}
+
+TEST(MapBundle, PlaceRecognitionIsReadInPlaceAndFindsEachNodesOwnWords) {
+  Fixture fx;
+  MapBundle b({64, 200, 512});
+  const BundleStatus s = b.open(fx.path.c_str(), kCalib);
+  ASSERT_TRUE(s.ok()) << s.message;
+  const bundle::Header& h = b.header();
+  EXPECT_EQ(h.vocab_node_count, fx.vocabulary.vocabulary.nodes.size());
+  EXPECT_EQ(h.vocab_word_count, fx.vocabulary.vocabulary.word_count);
+  EXPECT_EQ(h.place_word_count, fx.places.place_words.size());
+  EXPECT_EQ(h.vocabulary_bytes, fx.vocabulary.vocabulary.nodes.size() * sizeof(VocabNode));
+  EXPECT_EQ(h.tree_bytes, fx.vocabulary.tree.size() * sizeof(ChowLiuNode));
+  EXPECT_EQ(h.place_words_bytes, (fx.places.place_begin.size() + fx.places.place_words.size()) * 4);
+  EXPECT_EQ(h.inverted_index_bytes, (fx.places.word_begin.size() + fx.places.word_places.size()) * 4);
+  EXPECT_EQ(h.place_offset % 16, 0u);
+  EXPECT_EQ(h.place_offset + h.vocabulary_bytes + h.tree_bytes + h.place_words_bytes + h.inverted_index_bytes, h.file_bytes);
+
+  VocabularyView v;
+  PlaceIndexView x;
+  ASSERT_TRUE(b.place_recognition(v, x));
+  ASSERT_EQ(v.node_count, fx.vocabulary.vocabulary.nodes.size());
+  ASSERT_EQ(v.word_count, fx.vocabulary.vocabulary.word_count);
+  ASSERT_EQ(x.place_count, 600u);
+  ASSERT_EQ(x.word_count, v.word_count);
+  // Views into the mapping, not copies, aligned for their records.
+  EXPECT_TRUE(inside(v.nodes, h.vocabulary_bytes, b));
+  EXPECT_TRUE(inside(x.tree, h.tree_bytes, b));
+  EXPECT_TRUE(inside(x.place_begin, h.place_words_bytes, b));
+  EXPECT_TRUE(inside(x.word_begin, h.inverted_index_bytes, b));
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.nodes) % alignof(VocabNode), 0u);
+  // Exactly what was written.
+  for (std::uint32_t i = 0; i < v.node_count; ++i) {
+    EXPECT_EQ(v.nodes[i].centre.v, fx.vocabulary.vocabulary.nodes[i].centre.v) << i;
+    EXPECT_EQ(v.nodes[i].first_child, fx.vocabulary.vocabulary.nodes[i].first_child) << i;
+    EXPECT_EQ(v.nodes[i].word, fx.vocabulary.vocabulary.nodes[i].word) << i;
+  }
+  for (std::uint32_t w = 0; w < v.word_count; ++w) {
+    EXPECT_EQ(x.tree[w].parent, fx.vocabulary.tree[w].parent);
+    EXPECT_EQ(x.tree[w].p_given_parent, fx.vocabulary.tree[w].p_given_parent);
+  }
+  EXPECT_EQ(as_vector(x.place_begin, 601), fx.places.place_begin);
+  EXPECT_EQ(as_vector(x.place_words, h.place_word_count), fx.places.place_words);
+  EXPECT_EQ(as_vector(x.word_begin, v.word_count + 1u), fx.places.word_begin);
+  EXPECT_EQ(as_vector(x.word_places, h.place_word_count), fx.places.word_places);
+  // A node's own words find that node first.
+  FabMapQuery q(600, v.word_count, 256);
+  PlaceCandidate best[3];
+  std::vector<SurfDescriptor> scratch;
+  std::vector<std::uint32_t> words;
+  for (std::uint32_t n : {0u, 123u, 250u, 599u}) {
+    const auto lms = node_landmarks(n, fx.landmarks);
+    landmark_words(v, lms.data(), lms.size(), scratch, words);
+    ASSERT_EQ(q.query(x, FabMapConfig{}, words.data(), int(words.size()), best, 3), 3);
+    EXPECT_EQ(best[0].place, n);
+  }
+  EXPECT_TRUE(b.verify_records().ok());
+  b.close();
+  EXPECT_FALSE(b.place_recognition(v, x));
+  EXPECT_TRUE(v.empty());
+  EXPECT_EQ(x.place_count, 0u);
+}
+
+TEST(MapBundle, ABundleWithoutAVocabularyHasNoPlaceRecognition) {
+  Fixture fx(false);
+  MapBundle b({64, 200, 512});
+  const BundleStatus s = b.open(fx.path.c_str(), kCalib);
+  ASSERT_TRUE(s.ok()) << s.message;
+  VocabularyView v;
+  PlaceIndexView x;
+  EXPECT_FALSE(b.place_recognition(v, x));
+  EXPECT_TRUE(v.empty());
+  const bundle::Header& h = b.header();
+  EXPECT_EQ(h.vocab_node_count, 0u);
+  EXPECT_EQ(h.vocabulary_bytes + h.tree_bytes + h.place_words_bytes + h.inverted_index_bytes, 0u);
+  EXPECT_EQ(h.place_offset, h.file_bytes);
+  ASSERT_TRUE(b.prefetch(250, Eigen::Isometry3d::Identity(), 5.0).ok());
+  EXPECT_NE(b.node(250), nullptr);
   EXPECT_TRUE(b.verify_records().ok());
 }
 
@@ -262,16 +382,30 @@ TEST(MapBundle, PrefetchAllocatesNothing) {
   ASSERT_TRUE(b.open(fx.path.c_str(), kCalib).ok());
   ASSERT_TRUE(few_banks.open(fx.path.c_str(), kCalib).ok());
   BoundedVector<NodePose> region(512);
+  FabMapQuery query(600, 4096, 256);  // the pod's init
+  std::vector<std::uint32_t> words;
+  {
+    std::vector<SurfDescriptor> scratch;
+    const auto lms = node_landmarks(42, fx.landmarks);
+    landmark_words(fx.vocabulary.view(), lms.data(), lms.size(), scratch, words);
+  }
+  PlaceCandidate best[4];
+  int found = 0;
   test::AllocationScope scope;
   Eigen::internal::set_is_malloc_allowed(false);
   for (std::uint32_t seed = 0; seed < 200; seed += 3) {
     b.prefetch(seed, Eigen::Isometry3d::Identity(), 6.0, &region);
     few_banks.prefetch(seed, Eigen::Isometry3d::Identity(), 2.0, &region);
+    VocabularyView v;
+    PlaceIndexView x;
+    if (b.place_recognition(v, x)) found = query.query(x, FabMapConfig{}, words.data(), int(words.size()), best, 4);
   }
   const bool verified = few_banks.verify_records().ok();
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_EQ(scope.count(), 0);
   EXPECT_TRUE(verified);
+  ASSERT_EQ(found, 4);
+  EXPECT_EQ(best[0].place, 42u);
   EXPECT_GT(b.cached_count(), 20u);
   EXPECT_GT(b.cached_patch_banks(), 3u);
   const CachedNode* c = b.node(region[0].node);
@@ -298,7 +432,7 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
 
   EXPECT_EQ(open_bytes({}).error, BundleError::NotABundle);
   EXPECT_EQ(open_bytes(std::vector<char>(4096, 'x')).error, BundleError::NotABundle);
-  for (std::size_t cut : {std::size_t(20), sizeof h + 100, good.size() / 2, good.size() - 1}) {
+  for (std::size_t cut : {std::size_t(20), sizeof h + 100, good.size() / 2, std::size_t(h.place_offset + 100), good.size() - 1}) {
     const BundleStatus s = open_bytes({good.begin(), good.begin() + long(cut)});
     EXPECT_EQ(s.error, BundleError::Truncated) << cut << ": " << s.message;
     EXPECT_NE(std::strstr(s.message, bad.c_str()), nullptr) << "the message names the file";
@@ -306,9 +440,9 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
   EXPECT_EQ(open_bytes(patched(30, 1)).error, BundleError::Checksum);  // header field
   EXPECT_EQ(open_bytes(patched(h.node_table_offset + 5, 4)).error, BundleError::Checksum);
   EXPECT_EQ(open_bytes(patched(h.graph_offset + 4000, 2)).error, BundleError::Checksum);
-  for (std::uint16_t version : {std::uint16_t(bundle::kFormatVersion + 1), std::uint16_t(1), std::uint16_t(2)}) {
-    // A newer format, one before the point cues, or one before the patch detectors: refused as such,
-    // not as corruption.
+  for (std::uint16_t version : {std::uint16_t(bundle::kFormatVersion + 1), std::uint16_t(1), std::uint16_t(2), std::uint16_t(3)}) {
+    // A newer format, one before the point cues, one before the patch detectors or one before place
+    // recognition: refused as such, not as corruption.
     std::vector<char> v = good;
     bundle::Header n = h;
     n.format_version = version;
@@ -320,6 +454,56 @@ TEST(MapBundle, BadFilesAreRefusedWithANamedError) {
     if (version == 2) {
       EXPECT_NE(std::strstr(s.message, "no patch detectors"), nullptr) << s.message;
     }
+    if (version == 3) {
+      EXPECT_NE(std::strstr(s.message, "no place recognition"), nullptr) << s.message;
+    }
+  }
+  {  // The place-recognition section: a flipped byte in each part fails that part's checksum.
+    const bundle::PlaceSectionLayout l = bundle::place_section_layout(h);
+    const std::pair<std::uint64_t, const char*> parts[] = {{l.vocabulary + 70, "vocabulary checksum mismatch"},
+                                                           {l.tree + 9, "Chow-Liu tree checksum mismatch"},
+                                                           {l.place_begin + 13, "place words checksum mismatch"},
+                                                           {l.place_words + 2, "place words checksum mismatch"},
+                                                           {l.word_begin + 5, "inverted index checksum mismatch"},
+                                                           {l.word_places + 21, "inverted index checksum mismatch"}};
+    for (const auto& [at, what] : parts) {
+      const BundleStatus s = open_bytes(patched(at, 1));
+      EXPECT_EQ(s.error, BundleError::Checksum) << s.message;
+      EXPECT_NE(std::strstr(s.message, what), nullptr) << s.message;
+      EXPECT_NE(std::strstr(s.message, bad.c_str()), nullptr) << s.message;
+    }
+    // Bad contents under good checksums (a writer with a bug): the core checks name what is wrong.
+    const auto rewritten = [&](std::uint64_t at, std::uint32_t value) {
+      std::vector<char> v = good;
+      std::memcpy(v.data() + at, &value, 4);
+      const auto* base = reinterpret_cast<const std::uint8_t*>(v.data());
+      return with_header(v, [&](bundle::Header& n) {
+        n.vocabulary_crc = crc32(base + l.vocabulary, n.vocabulary_bytes);
+        n.tree_crc = crc32(base + l.tree, n.tree_bytes);
+        n.place_words_crc = crc32(base + l.place_begin, n.place_words_bytes);
+        n.inverted_index_crc = crc32(base + l.word_begin, n.inverted_index_bytes);
+      });
+    };
+    const std::pair<std::vector<char>, const char*> contents[] = {
+        {rewritten(l.vocabulary + 64, 1u << 20), "vocabulary: "},      // the root's first child outside the array
+        {rewritten(l.tree, 1u << 20), "Chow-Liu tree: "},                // word 0's parent outside the tree
+        {rewritten(l.word_places, h.node_count), "place index: "},       // a posting to a place outside the map
+        {rewritten(l.place_begin + 4 * 300, 0), "place index: "}};       // place 300's words begin before place 299's
+    for (const auto& [bytes, what] : contents) {
+      const BundleStatus s = open_bytes(bytes);
+      EXPECT_EQ(s.error, BundleError::Corrupt) << s.message;
+      EXPECT_NE(std::strstr(s.message, what), nullptr) << s.message;
+    }
+    // Section sizes that disagree with their counts, or a section that is not where the file ends.
+    BundleStatus s = open_bytes(with_header(good, [](bundle::Header& n) { n.tree_bytes += 16; }));
+    EXPECT_EQ(s.error, BundleError::Corrupt) << s.message;
+    EXPECT_NE(std::strstr(s.message, "sizes do not match"), nullptr) << s.message;
+    s = open_bytes(with_header(good, [](bundle::Header& n) { n.place_offset -= 16; }));
+    EXPECT_EQ(s.error, BundleError::Corrupt) << s.message;
+    s = open_bytes(with_header(good, [](bundle::Header& n) { n.vocab_node_count = 0; }));
+    EXPECT_EQ(s.error, BundleError::Corrupt) << s.message;
+    EXPECT_NE(std::strstr(s.message, "without a vocabulary"), nullptr) << s.message;
+    EXPECT_FALSE(b.is_open());
   }
   {  // a version-2 bundle shorter than this version's header is still refused by its version
     std::vector<char> v(good.begin(), good.begin() + 104);
@@ -421,6 +605,43 @@ TEST(BundleWriter, RefusesPlacesWithoutDetectorsAndDetectorsItCannotStore) {
   std::filesystem::remove(path);
 }
 
+TEST(BundleWriter, RefusesAPlaceIndexThatIsNotOverItsNodesAndVocabulary) {
+  const std::string path = temp_path("places");
+  const auto lms = node_landmarks(0, 40);
+  const mapstore::PlaceVocabulary a = test::synthetic_vocabulary(4, 2, 1), b = test::synthetic_vocabulary(5, 2, 2);
+  const PlaceIndex three = fixture_places(a, 3, 40), two = fixture_places(a, 2, 40);
+  const auto attempt = [&](const PlaceSection& section) {
+    BundleWriter w;
+    EXPECT_TRUE(w.open(path, 1, kCalib, 1, 2).ok);
+    for (std::uint32_t n = 0; n < 2; ++n) EXPECT_TRUE(w.add_node(0, n, lms.data(), lms.size()).ok);
+    return w.finish({0, 0, 0}, {}, {}, &section);
+  };
+  Result r = attempt({a.view(), three.view()});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("the place index has 3 places, the bundle 2 nodes"), std::string::npos) << r.message;
+  r = attempt({b.view(), two.view()});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("words, the vocabulary"), std::string::npos) << r.message;
+  PlaceIndexView broken = two.view();
+  std::vector<std::uint32_t> begin = two.place_begin;
+  std::swap(begin[1], begin[2]);
+  broken.place_begin = begin.data();
+  r = attempt({a.view(), broken});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("place index: "), std::string::npos) << r.message;
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
+  r = attempt({a.view(), two.view()});
+  ASSERT_TRUE(r.ok) << r.message;
+  MapBundle bundle({4, 64, 16});
+  ASSERT_TRUE(bundle.open(path.c_str(), kCalib).ok());
+  VocabularyView v;
+  PlaceIndexView x;
+  ASSERT_TRUE(bundle.place_recognition(v, x));
+  EXPECT_EQ(x.place_count, 2u);
+  std::filesystem::remove(path);
+}
+
 TEST(BundleRecord, InconsistentPatchSectionsAreRefusedWithAReason) {
   const auto lms = node_landmarks(3, 40);
   const auto bank = place_patches(3, 4);
@@ -514,6 +735,8 @@ TEST(ExportBundle, CarriesTheHostMapsPatchBanksAndReferences) {
   ExportReport rep;
   const Result r = export_bundle(db, out, rep);
   ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(rep.vocabulary_words, 0u) << "a map without a vocabulary exports without place recognition";
+  EXPECT_EQ(rep.vocabulary_bytes + rep.tree_bytes + rep.place_words_bytes + rep.inverted_index_bytes, 0u);
   EXPECT_EQ(rep.patch_detectors, 3u + 4u + 5u);
   EXPECT_EQ(rep.patch_places, 3u);
   MapBundle b({32, 64, 64, 4, 8});
@@ -541,6 +764,36 @@ TEST(ExportBundle, CarriesTheHostMapsPatchBanksAndReferences) {
     T.translation().x() = double(p) - double(i);
     T.linear() = Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     EXPECT_EQ(c->T_node_place, T.matrix().topRows<3>().cast<float>()) << i;
+  }
+  {
+    VocabularyView v;
+    PlaceIndexView x;
+    EXPECT_FALSE(b.place_recognition(v, x));
+  }
+  // With a vocabulary in the map: every node a place, its words those of its SURF landmarks.
+  const mapstore::PlaceVocabulary vocab = test::synthetic_vocabulary(8, 2, 4);
+  ASSERT_TRUE(db.put_vocabulary(vocab).ok);
+  const Result with = export_bundle(db, out, rep);
+  ASSERT_TRUE(with.ok) << with.message;
+  const PlaceIndex truth = fixture_places(vocab, 25, 30);
+  EXPECT_EQ(rep.vocabulary_words, vocab.vocabulary.word_count);
+  EXPECT_EQ(rep.place_words, truth.place_words.size());
+  EXPECT_EQ(rep.vocabulary_bytes, vocab.vocabulary.nodes.size() * sizeof(VocabNode));
+  EXPECT_EQ(rep.tree_bytes, vocab.tree.size() * sizeof(ChowLiuNode));
+  EXPECT_EQ(rep.place_words_bytes, (26 + truth.place_words.size()) * 4);
+  EXPECT_EQ(rep.inverted_index_bytes, (vocab.vocabulary.word_count + 1 + truth.place_words.size()) * 4);
+  {
+    MapBundle pb({32, 64, 64, 4, 8});
+    const BundleStatus s = pb.open(out.c_str(), kCalib);
+    ASSERT_TRUE(s.ok()) << s.message;
+    VocabularyView v;
+    PlaceIndexView x;
+    ASSERT_TRUE(pb.place_recognition(v, x));
+    EXPECT_EQ(x.place_count, 25u);
+    EXPECT_EQ(as_vector(x.place_begin, 26), truth.place_begin);
+    EXPECT_EQ(as_vector(x.place_words, truth.place_words.size()), truth.place_words);
+    EXPECT_EQ(as_vector(x.word_places, truth.word_places.size()), truth.word_places);
+    EXPECT_EQ(rep.bytes, pb.header().file_bytes);
   }
   // A reference to a node without a bank (written behind MapDb's back) fails the export, named.
   {

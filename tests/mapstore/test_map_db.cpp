@@ -191,8 +191,8 @@ TEST(MapDb, ASchemaOneMapIsMigratedAndItsExperiencesSayBriefGray) {
   {  // back to what a version-1 build wrote: no cues column, user_version 1
     sqlite3* raw = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE patch_refs; DROP TABLE patch_banks; ALTER TABLE experiences DROP COLUMN cues; "
-                                "PRAGMA user_version = 1;", nullptr, nullptr, nullptr),
+    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; DROP TABLE patch_refs; DROP TABLE patch_banks; "
+                                "ALTER TABLE experiences DROP COLUMN cues; PRAGMA user_version = 1;", nullptr, nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(raw);
   }
@@ -613,14 +613,14 @@ TEST(MapDb, ASchemaTwoMapIsMigratedWithoutPatches) {
   {  // back to what a version-2 build wrote: no patch tables, user_version 2
     sqlite3* raw = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE patch_refs; DROP TABLE patch_banks; PRAGMA user_version = 2;", nullptr, nullptr, nullptr),
+    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; DROP TABLE patch_refs; DROP TABLE patch_banks; PRAGMA user_version = 2;",
+                           nullptr, nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(raw);
   }
   MapDb db;
   ASSERT_TRUE(db.open(path, false).ok);
-  EXPECT_EQ(db.schema_version(), 3);
-  EXPECT_EQ(kSchemaVersion, 3);
+  EXPECT_EQ(db.schema_version(), kSchemaVersion);
   EXPECT_TRUE(db.verify().ok) << db.verify().message;
   std::int64_t count = -1;
   ASSERT_TRUE(db.patch_detector_count(count).ok);
