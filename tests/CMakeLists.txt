@@ -141,8 +141,9 @@ target_link_libraries(test_cli PRIVATE dub4_cli)
 target_compile_definitions(test_cli PRIVATE
   DUB4_SIM_TOOL="$<TARGET_FILE:dub4-sim>" DUB4_IMPORT_TOOL="$<TARGET_FILE:dub4-import>"
   DUB4_VO_TOOL="$<TARGET_FILE:dub4-vo>" DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>"
-  DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>" DUB4_POD_TOOL="$<TARGET_FILE:dub4>")
-add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4)
+  DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>" DUB4_POD_TOOL="$<TARGET_FILE:dub4>"
+  DUB4_PLACE_TOOL="$<TARGET_FILE:dub4-place>")
+add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4 dub4-place)
 
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)

@@ -31,6 +31,7 @@ const std::vector<Tool>& tools() {
       {"dub4-vo", DUB4_VO_TOOL, {""}, {"tools/vo_main.cpp"}},
       {"dub4-map", DUB4_MAP_TOOL, {"build", "export", "info", "verify", "merge"}, {"tools/map_main.cpp"}},
       {"dub4-eval", DUB4_EVAL_TOOL, {""}, {"tools/eval/eval_main.cpp"}},
+      {"dub4-place", DUB4_PLACE_TOOL, {"eval", "export"}, {"tools/place/place_main.cpp"}},
       {"dub4", DUB4_POD_TOOL, {"run", "demo", "bench"},
        {"firmware/main.cpp", "firmware/demo_command.cpp", "firmware/bench_command.cpp", "firmware/pod/run_pod.cpp"}},
   };

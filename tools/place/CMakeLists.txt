@@ -9,3 +9,5 @@ add_library(dub4_place_eval
 target_include_directories(dub4_place_eval PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dub4_place_eval PUBLIC dub4_host dub4_core dub4_hal dub4_eval_report PRIVATE dub4_warnings)
 
+add_executable(dub4-place place_main.cpp)
+target_link_libraries(dub4-place PRIVATE dub4_place_eval dub4_cli dub4_progress dub4_mapstore dub4_host dub4_warnings)

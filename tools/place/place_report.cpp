@@ -147,7 +147,7 @@ std::vector<svg::Point> pr_steps(const PrCurve& c) {
 }
 
 std::string pr_figure(const PlaceReport& r) {
-  svg::Plot plot(760, 420, {0, 1}, {0, 1.02}, {64, 260, 16, 48});
+  svg::Plot plot(860, 420, {0, 1}, {0, 1.02}, {64, 340, 16, 48});
   plot.axes("recall", "precision", svg::nice_ticks(0, 1, 5), svg::nice_ticks(0, 1, 5));
   std::vector<svg::LegendEntry> legend;
   for (std::size_t i = 0; i < r.models.size(); ++i) {
@@ -156,7 +156,7 @@ std::string pr_figure(const PlaceReport& r) {
     const std::vector<svg::Point> pts = pr_steps(m.curve);
     plot.polyline(pts, colour, "pr-curve", 2, svg::series_dash(int(i)));
     plot.marker({m.curve.recall_at_100_precision, 1}, colour, "r100-marker", 4);
-    legend.push_back({svg::shorten(m.label, 22) + fmt(" (AUC %.3f)", m.curve.auc), colour, svg::series_dash(int(i)), true});
+    legend.push_back({svg::shorten(m.label, 34) + fmt(" (AUC %.3f)", m.curve.auc), colour, svg::series_dash(int(i)), true});
   }
   plot.legend(legend);
   return plot.str("precision-recall curves");
