@@ -37,7 +37,7 @@ namespace cli = dub4::cli;
 struct Options {
   std::vector<std::string> inputs;  // LOG... / host.db / JOURNAL
   std::string map, out, calib;
-  std::string vocab = "none";  // the shipped vocabulary once it is trained (dub4::host::shipped_vocabulary_path())
+  std::string vocab = dub4::host::shipped_vocabulary_path();
   bool vocab_given = false;  // --vocab on the command line: it replaces the map's own
   bool json = false;
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};

@@ -1,5 +1,6 @@
-// dub4-map end to end: build a map from a rendered log, inspect and verify it; and crash safety:
-// SIGKILL while an experience is being written leaves every completed experience intact.
+// dub4-map end to end: build a map from a rendered log, inspect and verify it; crash safety: SIGKILL
+// while an experience is being written leaves every completed experience intact; and the
+// place-recognition vocabulary from training to the map and its bundle.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <fcntl.h>
@@ -19,6 +20,7 @@
 
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
+#include "mapstore/vocabulary_file.h"
 #include "tools/sim/render_log.h"
 
 namespace fs = std::filesystem;
@@ -197,6 +199,9 @@ TEST(MapTool, ClosesLoopsBetweenConditionsAndExportsABundle) {
   EXPECT_NE(out.find("\"loop_closures\": "), std::string::npos) << out;
   EXPECT_NE(out.find("\"patch_detectors\": "), std::string::npos) << out;
   EXPECT_NE(out.find("\"patch_places\": "), std::string::npos) << out;
+  for (const char* key : {"\"format_version\": 4", "\"vocabulary_bytes\": ", "\"tree_bytes\": ", "\"place_words_bytes\": ",
+                          "\"inverted_index_bytes\": "})
+    EXPECT_NE(out.find(key), std::string::npos) << key << " missing in " << out;
 
   // A log from another camera is refused: named, non-zero exit, the map unchanged.
   const std::string other = render("co", 8, 6);
@@ -228,4 +233,78 @@ TEST(MapTool, ClosesLoopsBetweenConditionsAndExportsABundle) {
   EXPECT_NE(out.find("header says"), std::string::npos) << out;
   for (const auto& p : {a, b, other}) fs::remove_all(p);
   for (const auto& p : {db, bundle, bad_db, bad_bundle}) fs::remove(p);
+}
+
+// dub4-map vocab trains on a map's SURF landmarks; build --vocab gives a map that vocabulary (with or
+// without a log), the export carries it as the bundle's place recognition, and a damaged vocabulary
+// file is refused before anything is built.
+TEST(MapTool, TrainsAVocabularyThatTheMapAndItsBundleCarry) {
+  const std::string log = render("v", 25, 7), db = scratch("v.db"), voc = scratch("v.d4voc"), again = scratch("v2.d4voc"),
+                    bundle = scratch("v.dub4map"), plain = scratch("plain.db"), plain_bundle = scratch("plain.dub4map");
+  const std::string tool = DUB4_MAP_TOOL;
+  std::string out;
+  ASSERT_EQ(run_capture(tool + " build " + log + " --cues surf-gray,surf-inv --vocab none --map " + db, out), 0) << out;
+  ASSERT_EQ(run_capture(tool + " vocab --out " + voc + " --branching 4 --depth 3 " + db, out), 0) << out;
+  EXPECT_NE(out.find(" words ("), std::string::npos) << out;
+  EXPECT_NE(out.find("SURF descriptors"), std::string::npos) << out;
+  ASSERT_EQ(run_capture(tool + " vocab --out " + again + " --branching 4 --depth 3 " + db, out), 0) << out;
+  EXPECT_EQ(read_file(voc), read_file(again)) << "the same maps give the same file";
+  dub4::mapstore::PlaceVocabulary v;
+  const auto r = dub4::mapstore::read_vocabulary_file(voc, v);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_GT(v.vocabulary.word_count, 32u);
+  EXPECT_LE(v.vocabulary.word_count, 64u);
+  EXPECT_NE(v.provenance.find(db), std::string::npos) << v.provenance;
+  EXPECT_NE(v.provenance.find(log), std::string::npos) << v.provenance;
+  EXPECT_EQ(run(tool + " verify " + voc), 0);
+  ASSERT_EQ(run_capture(tool + " info " + voc + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"words\": " + std::to_string(v.vocabulary.word_count)), std::string::npos) << out;
+
+  // The map built without one takes it with no log; its bundle then has place recognition.
+  ASSERT_EQ(run_capture(tool + " info " + db + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_words\": 0"), std::string::npos) << out;
+  ASSERT_EQ(run_capture(tool + " build --map " + db + " --vocab " + voc, out), 0) << out;
+  ASSERT_EQ(run_capture(tool + " info " + db + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_words\": " + std::to_string(v.vocabulary.word_count)), std::string::npos) << out;
+  EXPECT_NE(out.find("\"experiences\": 1"), std::string::npos) << out;
+  EXPECT_EQ(run(tool + " verify " + db), 0);
+  ASSERT_EQ(run_capture(tool + " export " + db + " --out " + bundle, out), 0) << out;
+  EXPECT_NE(out.find("place recognition: " + std::to_string(v.vocabulary.word_count) + " words"), std::string::npos) << out;
+  ASSERT_EQ(run_capture(tool + " info " + bundle + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_bytes\": " + std::to_string(v.vocabulary.nodes.size() * 80)), std::string::npos) << out;
+  EXPECT_NE(out.find("\"tree_bytes\": " + std::to_string(v.vocabulary.word_count * 16)), std::string::npos) << out;
+  {
+    dub4::mapstore::MapBundle pod({64, 2000, 512});
+    const auto opened = pod.open(bundle.c_str(), 0);
+    ASSERT_TRUE(opened.ok()) << opened.message;
+    dub4::VocabularyView view;
+    dub4::PlaceIndexView index;
+    ASSERT_TRUE(pod.place_recognition(view, index));
+    EXPECT_EQ(index.word_count, v.vocabulary.word_count);
+    EXPECT_EQ(index.place_count, pod.header().node_count);
+    // Every node's words are there: a node holds far more SURF landmarks than the vocabulary has words.
+    EXPECT_GT(pod.header().place_word_count, pod.header().node_count * 16u);
+  }
+
+  // A damaged vocabulary is refused, named, before anything is built; without a log and --vocab,
+  // build is a usage error.
+  {
+    std::string damaged = read_file(voc);
+    damaged[200] = char(damaged[200] ^ 0x08);
+    std::ofstream(again, std::ios::binary | std::ios::trunc) << damaged;
+  }
+  EXPECT_NE(run_capture(tool + " build " + log + " --map " + plain + " --vocab " + again, out), 0);
+  EXPECT_NE(out.find(again + ": vocabulary nodes checksum mismatch"), std::string::npos) << out;
+  EXPECT_NE(out.find("nothing built"), std::string::npos) << out;
+  EXPECT_EQ(run_capture(tool + " build --map " + plain, out), 2) << out;
+  // A map without a vocabulary exports without place recognition.
+  ASSERT_EQ(run_capture(tool + " build " + log + " --cues surf-gray --vocab none --map " + plain, out), 0) << out;
+  ASSERT_EQ(run_capture(tool + " export " + plain + " --out " + plain_bundle, out), 0) << out;
+  EXPECT_NE(out.find("no place recognition"), std::string::npos) << out;
+  ASSERT_EQ(run_capture(tool + " info " + plain_bundle + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_bytes\": 0, \"tree_bytes\": 0, \"place_words_bytes\": 0, \"inverted_index_bytes\": 0"),
+            std::string::npos)
+      << out;
+  fs::remove_all(log);
+  for (const auto& p : {db, voc, again, bundle, plain, plain_bundle}) fs::remove(p);
 }
