@@ -152,3 +152,8 @@ target_link_libraries(test_progress PRIVATE dub4_progress)
 # dub4-place: precision-recall on hand-made scores, JPEG and image-folder/log inputs.
 dub4_test(test_place_eval place_eval/test_precision_recall.cpp place_eval/test_place_images.cpp)
 target_link_libraries(test_place_eval PRIVATE dub4_place_eval dub4_host)
+# dub4-place end to end (the binary) on a synthetic folder pair, with the vocabulary the repository ships.
+dub4_test(test_place_tool place_eval/test_place_tool.cpp)
+target_link_libraries(test_place_tool PRIVATE dub4_host)
+target_compile_definitions(test_place_tool PRIVATE DUB4_PLACE_TOOL="$<TARGET_FILE:dub4-place>")
+add_dependencies(test_place_tool dub4-place)
