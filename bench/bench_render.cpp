@@ -3,6 +3,8 @@
 //   bench_render [FRAMES] [--grid] [CONDITION...]
 // Default: the loop, the first FRAMES frames of a 400 m traverse. --grid: the network town, FRAMES
 // frames spread evenly over a random 500 m route (seed 0) with its traffic, as dub4-sim render draws it.
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -51,6 +53,12 @@ int main(int argc, char** argv) {
       return 2;
     }
     StereoRenderer renderer(world, *c, calib, 0);
+    const auto cpu_seconds = [] {
+      rusage u{};
+      getrusage(RUSAGE_SELF, &u);
+      return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    };
+    const double c0 = cpu_seconds();
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < frames; ++i) {
       const std::size_t f = (std::size_t(i) * stride) % trav.frames.size();
@@ -60,8 +68,13 @@ int main(int argc, char** argv) {
                       dub4::make_view(r.data(), calib.width, calib.height, 3), nullptr, traffic ? &moving : nullptr);
     }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("  {\"condition\": \"%s\", \"stereo_fps\": %.1f, \"ms_per_frame\": %.1f}%s\n", names[k].c_str(),
-                frames / s, 1000 * s / frames, k + 1 < names.size() ? "," : "");
+    const double cpu = cpu_seconds() - c0;
+    // cpu_fps_2_cores: frames per second if the process had both cores to itself (CPU time / 2), the
+    // figure to read when other jobs share the machine.
+    std::printf("  {\"condition\": \"%s\", \"stereo_fps\": %.1f, \"ms_per_frame\": %.1f, \"cpu_ms_per_frame\": %.1f, "
+                "\"cpu_fps_2_cores\": %.1f}%s\n",
+                names[k].c_str(), frames / s, 1000 * s / frames, 1000 * cpu / frames, 2 * frames / cpu,
+                k + 1 < names.size() ? "," : "");
   }
   std::printf("]}\n");
   return 0;

@@ -161,9 +161,9 @@ int cmd_render(int argc, char** argv) {
       js += ' ';
       js += std::to_string(j);
     }
-    std::printf("  route %s: junctions%s; traffic: %d cars (%d left out near the rig), %d pedestrians\n",
+    std::printf("  route %s: junctions%s; traffic: %d cars (left out: %d near the rig, %d near other cars), %d pedestrians\n",
                 dub4::sim::route_spec_text(r.route).c_str(), js.empty() ? " none" : js.c_str(), res.cars,
-                res.cars_left_out, res.pedestrians);
+                res.cars_left_out_near_rig, res.cars_left_out_near_cars, res.pedestrians);
   }
   return 0;
 }

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "hal/log/stereo_log.h"
@@ -406,18 +407,25 @@ TEST(SimNetwork, TrafficMovesDiffersBetweenSeedsAndNeverTouchesTheRig) {
   const Traffic a(w, p, ego);
   p.seed = 3;
   const Traffic b(w, p, ego);
-  EXPECT_GE(a.cars(), 15);
   EXPECT_GE(a.pedestrians(), 50);
+  // About 8 cars per km of street at any time, all through the log.
+  for (int f : {0, int(ego.size()) / 2, int(ego.size()) - 1}) {
+    int cars = 0;
+    for (const auto& x : a.agents(f)) cars += x.kind == ObjectKind::MovingCar;
+    EXPECT_GE(cars, int(0.6 * 8 * w.network->total_length() / 1000)) << "frame " << f;
+  }
   // Within one log: cars drive and people walk.
   const auto t0 = a.agents(0), t1 = a.agents(32);
-  ASSERT_EQ(t0.size(), t1.size());
-  int cars_moved = 0, walkers_moved = 0;
-  for (std::size_t i = 0; i < t0.size(); ++i) {
-    const double moved = (t0[i].p - t1[i].p).norm();
-    if (t0[i].kind == ObjectKind::MovingCar) cars_moved += moved > 5;
-    else walkers_moved += moved > 1;
-  }
-  EXPECT_GE(cars_moved, a.cars() / 2);
+  int cars_both = 0, cars_moved = 0, walkers_moved = 0;
+  for (const auto& x : t0)
+    for (const auto& y : t1) {
+      if (x.kind != y.kind || x.id != y.id) continue;
+      const double moved = (x.p - y.p).norm();
+      if (x.kind == ObjectKind::MovingCar) cars_both += 1, cars_moved += moved > 5;
+      else walkers_moved += moved > 1;
+    }
+  EXPECT_GE(cars_both, 15);
+  EXPECT_GE(cars_moved, cars_both / 2);
   EXPECT_GE(walkers_moved, a.pedestrians() * 3 / 4);
   // Between traverses (another seed): elsewhere.
   const auto u0 = b.agents(0);
@@ -425,14 +433,17 @@ TEST(SimNetwork, TrafficMovesDiffersBetweenSeedsAndNeverTouchesTheRig) {
   for (const auto& x : t0)
     for (const auto& y : u0) same += (x.p - y.p).norm() < 0.5;
   EXPECT_LT(same, int(t0.size()) / 10);
-  // Never a car within the rig's car, at any frame; pedestrians stay off the road.
+  // Never a car within the rig's car or another car, at any frame; cars come and go only far from the
+  // rig (out of sight); pedestrians stay off the road.
+  std::map<int, std::pair<int, int>> life;  // car id -> first, last frame
   for (int f = 0; f < int(ego.size()); ++f) {
     Footprint rig;
     rig.along = (ego[std::size_t(f)].linear() * Eigen::Vector3d::UnitX()).head<2>().normalized();
     rig.c = ego[std::size_t(f)].translation().head<2>() - 0.4 * rig.along;
     rig.half_along = 2.8;
     rig.half_across = 1.0;
-    for (const TrafficAgent& x : a.agents(f)) {
+    const std::vector<TrafficAgent> now = a.agents(f);
+    for (const TrafficAgent& x : now) {
       if (x.kind == ObjectKind::Pedestrian) {
         ASSERT_GT(w.network->distance_to_road(x.p), kRoadHalfWidth + 0.5);
         continue;
@@ -443,6 +454,27 @@ TEST(SimNetwork, TrafficMovesDiffersBetweenSeedsAndNeverTouchesTheRig) {
       car.half_along = x.length / 2;
       car.half_across = x.width / 2;
       ASSERT_FALSE(footprints_overlap(rig, car, 0)) << "a car in the rig's car at frame " << f;
+      for (const TrafficAgent& y : now) {
+        if (y.kind != ObjectKind::MovingCar || y.id <= x.id || (x.p - y.p).norm() > 8) continue;
+        Footprint other;
+        other.c = y.p;
+        other.along = y.along;
+        other.half_along = y.length / 2;
+        other.half_across = y.width / 2;
+        ASSERT_FALSE(footprints_overlap(car, other, 0)) << "cars " << x.id << " and " << y.id << " at frame " << f;
+      }
+      if (!life.count(x.id)) life[x.id] = {f, f};
+      life[x.id].second = f;
+    }
+  }
+  const auto rig_at = [&](int f) { return Vec2(ego[std::size_t(f)].translation().head<2>()); };
+  for (const auto& [id, span] : life) {
+    for (int f : {span.first, span.second}) {
+      if (f == 0 || f == int(ego.size()) - 1) continue;
+      for (const TrafficAgent& x : a.agents(f)) {
+        if (x.kind != ObjectKind::MovingCar || x.id != id) continue;
+        EXPECT_GE((x.p - rig_at(f)).norm(), 249.0) << "car " << id << " appears or vanishes in sight";
+      }
     }
   }
   // Rendered: moving objects show in the frames (their ids beyond the World's objects) and move.

@@ -65,6 +65,8 @@ hal::Status render_log(const RenderRequest& r, RenderResult& result, const std::
     return hal::Status::error("traffic must be auto, on or off, not '%s'", r.traffic.c_str());
   if (!grid(r) && (!r.route.random || r.route_seed))
     return hal::Status::error("a route (--route, --route-seed) needs the grid layout; the loop has no junctions");
+  if (!r.route.random && r.route_seed)
+    return hal::Status::error("a route seed (--route-seed) is for random routes, not a junction list");
   if (!grid(r) && traffic_on(r))
     return hal::Status::error("traffic needs the grid layout (the loop stays as it always was)");
   const std::string hash = params_hash(r);
@@ -124,7 +126,8 @@ hal::Status render_log(const RenderRequest& r, RenderResult& result, const std::
     p.seed = r.seed;
     traffic = std::make_unique<Traffic>(world, p, ego);
     result.cars = traffic->cars();
-    result.cars_left_out = traffic->cars_left_out();
+    result.cars_left_out_near_rig = traffic->cars_left_out_near_rig();
+    result.cars_left_out_near_cars = traffic->cars_left_out_near_cars();
     result.pedestrians = traffic->pedestrians();
   }
   MovingScene moving;

@@ -33,7 +33,7 @@ struct RenderResult {
   double render_seconds = 0, write_seconds = 0;
   double driven_m = 0;               // along the route
   std::vector<int> junctions;        // grid: the junctions passed, in order
-  int cars = 0, cars_left_out = 0, pedestrians = 0;  // traffic
+  int cars = 0, cars_left_out_near_rig = 0, cars_left_out_near_cars = 0, pedestrians = 0;  // traffic
 };
 
 // Hash of every parameter that determines the log's bytes (a loop log without traffic hashes as it did

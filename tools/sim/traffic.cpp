@@ -44,46 +44,77 @@ Traffic::Traffic(const World& world, const TrafficParams& p, const std::vector<E
     : world_(world), rate_hz_(p.rate_hz) {
   const RoadNetwork& net = *world.network;
   const int frames = int(ego.size());
-  const double duration = frames / p.rate_hz;
   Rng rng(hash_combine(p.seed, 0x545246ull));
   std::vector<Footprint> ego_box(static_cast<std::size_t>(frames));
   for (int i = 0; i < frames; ++i) ego_box[std::size_t(i)] = ego_footprint(ego[std::size_t(i)]);
+  auto box = [](const Car& c, int frame) {
+    const std::size_t i = std::size_t(frame - c.first);
+    Footprint f;
+    f.c = c.p[i];
+    f.along = c.along[i];
+    f.half_along = c.length / 2;
+    f.half_across = 0.9;
+    return f;
+  };
+  auto rig = [&](int frame) { return Vec2(ego[std::size_t(frame)].translation().head<2>()); };
+  // Each of n_cars slots holds one car at a time, living 25-60 s; a car starts (after the log's first
+  // frame) and ends only out of sight, kFar from the rig.
   const int n_cars = int(std::lround(p.cars_per_km * net.total_length() / 1000));
-  for (int k = 0; k < n_cars && frames > 0; ++k) {
-    RouteSpec spec;
-    spec.seed = rng.next();
-    DrivePath drive;
-    if (!plan_drive(net, spec, duration * 12.5 + 50, drive)) continue;
-    TraverseParams tp;
-    tp.length_m = std::min(duration * 12.5 + 40, drive.path->length() - 1);
-    tp.seed = rng.next();
-    tp.rate_hz = p.rate_hz;
-    tp.max_offset_m = 0.25;  // keeps to its lane
-    const Traverse tr = plan_traverse(world, *drive.path, tp);
-    Car car;
-    car.length = float(rng.uniform(3.9, 4.7));
-    car.colour = pick(rng, kCarPaint);
-    car.p.resize(std::size_t(frames));
-    car.along.resize(std::size_t(frames));
-    for (int i = 0; i < frames; ++i) {
-      const auto& T = tr.frames[std::min(std::size_t(i), tr.frames.size() - 1)].T_world_vehicle;
-      car.p[std::size_t(i)] = T.translation().head<2>();
-      car.along[std::size_t(i)] = (T.linear() * Eigen::Vector3d::UnitX()).head<2>().normalized();
+  const int life_min = int(25 * p.rate_hz), life_max = int(60 * p.rate_hz);
+  const double kFar = 250;
+  for (int slot = 0; slot < n_cars; ++slot) {
+    int t = 0;
+    while (t < frames) {
+      bool placed = false;
+      for (int attempt = 0; attempt < 8 && !placed; ++attempt) {
+        RouteSpec spec;
+        spec.seed = rng.next();
+        DrivePath drive;
+        const double reach = life_max / p.rate_hz * 12.5 + 50;
+        const std::uint64_t traverse_seed = rng.next();
+        const float length = float(rng.uniform(3.9, 4.7));
+        const Vec3f colour = pick(rng, kCarPaint);
+        if (!plan_drive(net, spec, reach, drive)) continue;
+        TraverseParams tp;
+        tp.length_m = std::min(reach - 10, drive.path->length() - 1);
+        tp.seed = traverse_seed;
+        tp.rate_hz = p.rate_hz;
+        tp.max_offset_m = 0.25;  // keeps to its lane
+        const Traverse tr = plan_traverse(world, *drive.path, tp);
+        const int n = std::min(int(tr.frames.size()), frames - t);
+        if (t > 0 && (tr.frames[0].T_world_vehicle.translation().head<2>() - rig(t)).norm() < kFar) continue;
+        // Its life ends at the first frame from life_min on where it is out of sight, or with the log.
+        int end = -1;
+        for (int j = std::min(life_min, n); j <= std::min(life_max, n) && end < 0; ++j)
+          if (t + j >= frames || (j < n && (tr.frames[std::size_t(j)].T_world_vehicle.translation().head<2>() -
+                                            rig(t + j)).norm() >= kFar))
+            end = j;
+        if (end <= 0) continue;
+        Car car;
+        car.first = t;
+        car.length = length;
+        car.colour = colour;
+        for (int j = 0; j < end; ++j) {
+          const auto& T = tr.frames[std::size_t(j)].T_world_vehicle;
+          car.p.push_back(T.translation().head<2>());
+          car.along.push_back((T.linear() * Eigen::Vector3d::UnitX()).head<2>().normalized());
+        }
+        bool near_rig = false, near_car = false;
+        for (int i = t; i < t + end && !near_rig; ++i) near_rig = footprints_overlap(box(car, i), ego_box[std::size_t(i)], 0.3);
+        for (std::size_t k = 0; k < cars_.size() && !near_rig && !near_car; ++k) {
+          const Car& o = cars_[k];
+          const int from = std::max(t, o.first), to = std::min(t + end, o.first + int(o.p.size()));
+          for (int i = from; i < to && !near_car; ++i) near_car = footprints_overlap(box(car, i), box(o, i), 0.3);
+        }
+        if (near_rig) ++left_out_near_rig_;
+        else if (near_car) ++left_out_near_cars_;
+        if (near_rig || near_car) continue;
+        cars_.push_back(std::move(car));
+        placed = true;
+        t += end;
+      }
+      if (!placed) t += int(5 * p.rate_hz);  // the slot stays empty a while
     }
-    auto box = [&](const Car& c, int i) {
-      Footprint f;
-      f.c = c.p[std::size_t(i)];
-      f.along = c.along[std::size_t(i)];
-      f.half_along = c.length / 2;
-      f.half_across = 0.9;
-      return f;
-    };
-    bool clash = false;
-    for (int i = 0; i < frames && !clash; ++i) clash = footprints_overlap(box(car, i), ego_box[std::size_t(i)], 0.6);
-    for (std::size_t j = 0; j < cars_.size() && !clash; ++j)
-      for (int i = 0; i < frames && !clash; ++i) clash = footprints_overlap(box(car, i), box(cars_[j], i), 0.3);
-    if (clash) ++cars_left_out_;
-    else cars_.push_back(std::move(car));
   }
   // Pedestrians: each its own stretch (15-45 m) of a pavement, clear of its ends and of bus shelters.
   const double per_span = std::clamp(p.pedestrians_per_km / 32.0, 0.0, 1.0);
@@ -137,17 +168,20 @@ void Traffic::walker_at(const Walker& w, double t, double& s, int& dir, double& 
 
 std::vector<TrafficAgent> Traffic::agents(int frame) const {
   std::vector<TrafficAgent> out;
-  for (const Car& c : cars_) {
-    const std::size_t i = std::min(std::size_t(std::max(frame, 0)), c.p.size() - 1);
-    out.push_back({ObjectKind::MovingCar, c.p[i], c.along[i], c.length, 1.76});
+  for (std::size_t k = 0; k < cars_.size(); ++k) {
+    const Car& c = cars_[k];
+    if (frame < c.first || frame >= c.first + int(c.p.size())) continue;
+    const std::size_t i = std::size_t(frame - c.first);
+    out.push_back({ObjectKind::MovingCar, int(k), c.p[i], c.along[i], c.length, 1.76});
   }
   const double t = frame / rate_hz_;
-  for (const Walker& w : walkers_) {
+  for (std::size_t k = 0; k < walkers_.size(); ++k) {
+    const Walker& w = walkers_[k];
     double s, walked;
     int dir;
     walker_at(w, t, s, dir, walked);
     const RoutePoint rp = world_.network->streets()[std::size_t(w.street)].centreline.at(s);
-    out.push_back({ObjectKind::Pedestrian, rp.p + w.side * w.lateral * rp.right, dir * rp.tangent, 0.3, 0.5});
+    out.push_back({ObjectKind::Pedestrian, int(k), rp.p + w.side * w.lateral * rp.right, dir * rp.tangent, 0.3, 0.5});
   }
   return out;
 }
@@ -157,7 +191,8 @@ void Traffic::scene(int frame, const Eigen::Vector3d& camera, MovingScene& out) 
   MeshBuilder mb(out.triangles, out.objects);
   const Vec2 cam = camera.head<2>();
   for (const Car& c : cars_) {
-    const std::size_t i = std::min(std::size_t(std::max(frame, 0)), c.p.size() - 1);
+    if (frame < c.first || frame >= c.first + int(c.p.size())) continue;
+    const std::size_t i = std::size_t(frame - c.first);
     if ((c.p[i] - cam).norm() > 250) continue;
     const std::uint32_t body =
         mb.add_object(ObjectKind::MovingCar, Eigen::Vector3d(c.p[i].x(), c.p[i].y(), -0.8), c.colour);

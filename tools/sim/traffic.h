@@ -4,8 +4,9 @@
 // no ground truth. The renderer draws them frame by frame (MovingScene).
 //
 // Cars drive random routes through the network in their lane (both directions), slowing for turns
-// and stopping now and then, as the rig's own car does (plan_drive + plan_traverse). A car that would
-// ever come within a margin of the rig's car, or of a car already kept, is left out of the log.
+// and stopping now and then, as the rig's own car does (plan_drive + plan_traverse). Each lives 25-60 s
+// and starts (after the first frame) and ends only 250 m or more from the rig, out of sight; a car
+// that would come within a margin of the rig's car, or of another car, is drawn again elsewhere.
 // Pedestrians walk up and down their own stretch of pavement (no two share one), clear of bus shelters.
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -17,13 +18,14 @@ namespace dub4::sim {
 
 struct TrafficParams {
   std::uint64_t seed = 0;
-  double cars_per_km = 8;          // of street, before cars near the rig are left out
+  double cars_per_km = 8;          // of street, at any time
   double pedestrians_per_km = 14;  // of pavement (each side of a street counts)
   double rate_hz = 16;             // frame rate of the log
 };
 
 struct TrafficAgent {
   ObjectKind kind = ObjectKind::MovingCar;
+  int id = 0;                                       // the car's or the pedestrian's, for the whole log
   Eigen::Vector2d p = Eigen::Vector2d::Zero();      // on the ground, world
   Eigen::Vector2d along = Eigen::Vector2d::UnitX(); // unit, facing
   double length = 0, width = 0;                     // footprint
@@ -35,16 +37,19 @@ class Traffic {
   // The world must be a network (layout grid).
   Traffic(const World& world, const TrafficParams& p, const std::vector<Eigen::Isometry3d>& ego);
 
-  int cars() const { return int(cars_.size()); }
-  int cars_left_out() const { return cars_left_out_; }
+  int cars() const { return int(cars_.size()); }  // over the whole log
+  // Draws refused because the car would have come near the rig's car, or near another car.
+  int cars_left_out_near_rig() const { return left_out_near_rig_; }
+  int cars_left_out_near_cars() const { return left_out_near_cars_; }
   int pedestrians() const { return int(walkers_.size()); }
-  std::vector<TrafficAgent> agents(int frame) const;
+  std::vector<TrafficAgent> agents(int frame) const;  // those present at `frame`
   // The meshes of the agents within reach of `camera` at `frame` (replaces `out`'s contents).
   void scene(int frame, const Eigen::Vector3d& camera, MovingScene& out) const;
 
  private:
   struct Car {
-    std::vector<Eigen::Vector2d> p, along;  // per frame
+    int first = 0;                          // its first frame
+    std::vector<Eigen::Vector2d> p, along;  // per frame of its life
     Eigen::Vector3f colour;
     float length = 4.3f;
   };
@@ -61,7 +66,7 @@ class Traffic {
   double rate_hz_;
   std::vector<Car> cars_;
   std::vector<Walker> walkers_;
-  int cars_left_out_ = 0;
+  int left_out_near_rig_ = 0, left_out_near_cars_ = 0;
 };
 
 }  // namespace dub4::sim

@@ -29,7 +29,10 @@ Sinusoids random_sinusoids(Rng& rng, double min_wl, double max_wl) {
 
 }  // namespace
 
-Traverse plan_traverse(const World& world, const TraverseParams& p) { return plan_traverse(world, *world.route, p); }
+Traverse plan_traverse(const World& world, const TraverseParams& p) {
+  if (!world.route) return {};  // a grid has no route of its own: plan along a DrivePath
+  return plan_traverse(world, *world.route, p);
+}
 
 Traverse plan_traverse(const World& world, const Route& route, const TraverseParams& p) {
   Rng rng(hash_combine(p.seed, 0x545241ull));

@@ -26,7 +26,7 @@ struct Traverse {
   std::vector<double> knot_s, knot_offset;  // the lateral-offset profile, every 5 m
 };
 
-// Along the world's loop (layout loop).
+// Along the world's loop (layout loop; no frames for a grid, which has no route of its own).
 Traverse plan_traverse(const World& world, const TraverseParams& p);
 // Along `path`, an open route through the network (tools/sim/drive_path.h) or the loop; s = 0 at its
 // start. Turns slow the drive as bends do.
