@@ -151,11 +151,12 @@ int cmd_render(int argc, char** argv) {
                 (unsigned long long)r.seed);
     return 0;
   }
-  std::printf("%s: wrote %d stereo frames (%s, %.0f m, seed %llu, world %llu, %s) in %.1f s render + %.1f s write\n",
-              r.out_dir.c_str(), res.frames, r.condition.c_str(), res.driven_m, (unsigned long long)r.seed,
-              (unsigned long long)r.world.world, dub4::sim::layout_name(r.world.layout), res.render_seconds,
+  const bool grid = r.world.layout == dub4::sim::Layout::Grid;
+  std::printf("%s: wrote %d stereo frames (%s, %.0f m, seed %llu, world %llu%s) in %.1f s render + %.1f s write\n",
+              r.out_dir.c_str(), res.frames, r.condition.c_str(), grid ? res.driven_m : r.length_m,
+              (unsigned long long)r.seed, (unsigned long long)r.world.world, grid ? ", grid" : "", res.render_seconds,
               res.write_seconds);
-  if (r.world.layout == dub4::sim::Layout::Grid) {
+  if (grid) {
     std::string js;
     for (int j : res.junctions) {
       js += ' ';
