@@ -3,7 +3,9 @@
 // localiser ran are timed again, alone, on this core. Prints the per-frame VO time, the point cues'
 // extraction time (the cues other than VO's BRIEF-gray), the attempt times, least-squares fits
 // attempt_us = a + b * n_live + c * n_landmarks and cues_us = a + b * cue_features, and how the model
-// compares.
+// compares. With a map that carries a vocabulary it also times place recognition on every frame (the
+// live SURF words, the FAB-MAP query) and each attempt again with no prior (a recognised place's
+// verification, whole-frame matching), for place_query_us, place_per_descriptor_us and attempt_global_us.
 //   bench_frame_costs MAP.dub4map LOG [max_frames]
 #include <algorithm>
 #include <chrono>
@@ -14,6 +16,8 @@
 #include <Eigen/Dense>
 
 #include "core/localise/node_matcher.h"
+#include "core/place/fabmap.h"
+#include "core/place/vocabulary.h"
 #include "core/vo/visual_odometry.h"
 #include "firmware/pipeline/frame_pipeline.h"
 #include "firmware/pod/run_pod.h"
@@ -54,7 +58,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_frame_costs: %s\n", st.message);
     return 1;
   }
-  pipe.seed(po.start_node, Eigen::Isometry3d::Identity());
+  pipe.start(0);  // seeded: the attempts timed are the tracking ones
   VisualOdometry vo(c, pc.vo);
   PointCues cues(c, pc.cues, src.channels());
   int extra_cues = 0;
@@ -68,6 +72,17 @@ int main(int argc, char** argv) {
   std::vector<double> vo_us, att_us, att_model;
   std::vector<int> vo_features;
   std::vector<Eigen::Vector3d> rows;  // 1, n_live, n_landmarks
+  // Place recognition.
+  VocabularyView vocab;
+  PlaceIndexView places;
+  const bool have_places = pipe.bundle().place_recognition(vocab, places);
+  FabMapQuery fabmap(places.place_count, vocab.word_count, pc.localiser.place.max_query_words);
+  std::vector<SurfDescriptor> qdesc;
+  std::vector<std::uint32_t> qwords;
+  std::vector<PlaceCandidate> found(std::size_t(std::max(1, pc.localiser.place.top_k)));
+  std::vector<double> query_us, global_us, global_extra_us;
+  std::vector<Eigen::Vector2d> query_rows;  // 1, descriptors
+  if (have_places) fabmap.prepare(places, pc.localiser.place.fabmap);
   const int n = std::min(src.frame_count(), max_frames);
   for (int i = 0; i < n; ++i) {
     const ImageU8 lv = make_view(l.data(), c.width, c.height, ch), rv = make_view(r.data(), c.width, c.height, ch);
@@ -102,6 +117,26 @@ int main(int argc, char** argv) {
       (void)m;
       rows.push_back(Eigen::Vector3d(1, loc.live_count(), node->count));
       att_model.push_back(double(clock.attempt_cost(loc.live_count(), int(node->count)).count()));
+      if (have_places) {  // the same node verified with no prior, as a recognised place is
+        t0 = Clock::now();
+        const NodeMatch g = matcher.match(loc.live(), loc.live_count(), node->landmarks, int(node->count), nullptr,
+                                          pc.localiser.match, std::uint64_t(i) * 977 + s.node);
+        global_us.push_back(us_since(t0));
+        global_extra_us.push_back(global_us.back() - att_us.back());
+        (void)g;
+      }
+    }
+    if (have_places) {
+      const CueFrameView f = pipe.features();
+      t0 = Clock::now();
+      qdesc.clear();
+      for (int k = 0; k < f.count; ++k)
+        if (is_surf(f.live[k].type)) qdesc.push_back(f.live[k].descriptor.surf);
+      qwords.resize(qdesc.size());
+      const int nw = quantise_words(vocab, qdesc.data(), int(qdesc.size()), qwords.data());
+      fabmap.query(places, pc.localiser.place.fabmap, qwords.data(), nw, found.data(), int(found.size()));
+      query_us.push_back(us_since(t0));
+      query_rows.push_back(Eigen::Vector2d(1, double(qdesc.size())));
     }
     if (i % 200 == 0) std::fprintf(stderr, "\rbench_frame_costs: frame %d/%d", i, n);
   }
@@ -133,5 +168,22 @@ int main(int argc, char** argv) {
   std::printf("least squares: attempt_us = %.1f + %.3f * n_live + %.3f * n_landmarks\n", fit(0), fit(1), fit(2));
   std::printf("model:         attempt_us = %.1f + %.3f * n_live + %.3f * n_landmarks\n", m.attempt_us, m.attempt_per_live_us,
               m.attempt_per_landmark_us);
+  if (have_places && query_rows.size() >= 2) {
+    Eigen::MatrixXd Q(query_rows.size(), 2);
+    Eigen::VectorXd qb(query_rows.size());
+    for (std::size_t k = 0; k < query_rows.size(); ++k) {
+      Q.row(Eigen::Index(k)) = query_rows[k].transpose();
+      qb(Eigen::Index(k)) = query_us[k];
+    }
+    const Eigen::Vector2d qfit = Q.colPivHouseholderQr().solve(qb);
+    std::printf("place recognition (%u places, %u words): query median %.0f us, p99 %.0f us; least squares: "
+                "query_us = %.1f + %.3f * descriptors (model: %.1f + %.3f)\n",
+                places.place_count, vocab.word_count, pct(query_us, 0.5), pct(query_us, 0.99), qfit(0), qfit(1),
+                m.place_query_us, m.place_per_descriptor_us);
+    std::printf("attempt with no prior: median %.0f us, p90 %.0f us, p99 %.0f us; more than windowed: median %.0f us, "
+                "p90 %.0f us (model attempt_global_us %.0f)\n",
+                pct(global_us, 0.5), pct(global_us, 0.9), pct(global_us, 0.99), pct(global_extra_us, 0.5),
+                pct(global_extra_us, 0.9), m.attempt_global_us);
+  }
   return 0;
 }

@@ -87,7 +87,15 @@ int Localiser::recognise(const LiveFeature* live, int n_live) {
   return int(places_.size());
 }
 
+void Localiser::lose() {
+  if (state_ == LocaliserState::Uninitialised) return;
+  state_ = LocaliserState::Lost;
+  has_prior_ = false;
+  fixed_since_seed_ = false;  // check (iv) has no reference any more
+}
+
 void Localiser::unseed() {
+  has_prior_ = false;
   state_ = LocaliserState::Uninitialised;
   node_ = 0;
   T_node_robot_.setIdentity();
@@ -103,6 +111,7 @@ void Localiser::seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot, 
   cov_ = covariance;
   open_loop_m_ = 0;
   fixed_since_seed_ = false;
+  has_prior_ = true;
   state_ = LocaliserState::Coasting;  // a seed is a prior, not a localisation
 }
 
@@ -115,7 +124,8 @@ int Localiser::begin_frame(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix
   if (!queried_) places_.clear();  // recognise() was not called for this frame
   queried_ = false;
   if (!source_) return 0;
-  if (state_ == LocaliserState::Uninitialised) {  // no pose at all: only recognised places
+  if (!has_prior_) {  // no pose at all (uninitialised, or lost by lose()): only recognised places
+    if (state_ != LocaliserState::Uninitialised) open_loop_m_ += T_k_km1.translation().norm();
     region_.clear();
     add_candidates(0);
     return n_ranked_;
@@ -230,7 +240,10 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
   out.p_new_place = p_new_;
   for (int r = 0; r < n_ranked_; ++r) out.places += slots_[std::size_t(r)].recognised ? 1 : 0;
   const bool uninitialised = state_ == LocaliserState::Uninitialised;
-  if (uninitialised && n_ranked_ == 0) return out;
+  if (!has_prior_ && n_ranked_ == 0) {
+    out.open_loop_m = open_loop_m_;
+    return out;
+  }
   attempts_run = std::min(attempts_run, n_ranked_);
   out.candidates = int(region_.size());
   int best = -1;
@@ -251,8 +264,9 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
   }
   if (!uninitialised) recent_.push_iteration(tried_.data(), tried_.size());
   if (best < 0) {
-    if (uninitialised) {
+    if (!has_prior_) {  // uninitialised, or lost with no prior: the state stays
       if (attempts_run > 0) out.best_failure = slots_[0].match.status;
+      out.open_loop_m = open_loop_m_;
       return out;
     }
     if (attempts_run > 0) out.best_failure = slots_[0].match.status;
@@ -266,6 +280,7 @@ LocaliserOutput Localiser::end_frame(int attempts_run) {
   out.relocalised = s.recognised;
   node_ = last_matched_ = s.node;
   fixed_since_seed_ = true;
+  has_prior_ = true;
   T_node_robot_ = s.match.T_live_node.inverse();
   cov_ = s.match.covariance;
   open_loop_m_ = 0;

@@ -133,6 +133,10 @@ class Localiser {
             const Eigen::Matrix<double, 6, 6>& covariance = Eigen::Matrix<double, 6, 6>::Zero());
   // No pose at all (the state before any seed): only place recognition can start localisation.
   void unseed();
+  // The pose can no longer be trusted (the camera was blind for a while, so the motion it was carried
+  // with was a guess): LOST, and until the next fix only recognised places are tried, with no prior.
+  void lose();
+  bool has_prior() const { return has_prior_; }
 
   // Before begin_frame, when place recognition is wanted (no seed yet, or LOST): quantises the live
   // SURF features and queries FAB-MAP. Returns how many places will be tried this frame (the caller
@@ -199,6 +203,7 @@ class Localiser {
   double open_loop_m_ = 0;
   bool fixed_since_seed_ = false;  // a localisation since seed(): check (iv) has a reference
   bool queried_ = false;           // recognise() ran a query for this frame
+  bool has_prior_ = false;         // T_node_robot_ is a usable prior (seeded or localised, not lost by lose())
   const LiveFeature* live_ = nullptr;
   AcfView acf_;
   int n_live_ = 0, n_ranked_ = 0;

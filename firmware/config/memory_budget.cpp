@@ -97,7 +97,13 @@ u64 localiser_bytes(const LocaliserConfig& c, u64 width, u64 height) {
   const u64 ranker = 8192 * sizeof(double) + cand * (sizeof(double) + 4) + (paths + 1) * 4 +
                      std::min(window * paths, 2 * edges) * 4 + window * 4 + (window + 1) * 4 + 2 * (paths + 1) * 4 +
                      paths;
-  return own + path_memory + recent + ranker + u64(c.max_workers) * node_matcher_bytes(c, width, height);
+  // Place recognition: the query's SURF descriptors and words, its candidates, FAB-MAP's buffers.
+  const u64 place = c.place.enabled ? u64(std::max(c.max_live, 0)) * (sizeof(SurfDescriptor) + 4) +
+                                          att * (sizeof(PlaceCandidate) + 4) +
+                                          FabMapQuery::buffer_bytes(c.max_nodes, c.place.max_vocabulary_words,
+                                                                    c.place.max_query_words)
+                                    : 0;
+  return own + path_memory + recent + ranker + place + u64(c.max_workers) * node_matcher_bytes(c, width, height);
 }
 
 u64 vo_bytes(const VoConfig& c, u64 width, u64 height) {

@@ -10,8 +10,8 @@ pod:
   status_rate_hz: 10
   # frame periods without a frame before the camera counts as lost. [1, 1000]
   sensor_timeout_periods: 3
-  # bundle node where the pod starts (no place recognition yet). [0, 2147483647]
-  start_node: 0
+  # bundle node where the pod starts; -1: found by place recognition (node 0 when the map has no vocabulary). [-1, 2147483647]
+  start_node: -1
   # camera source: log:DIR; empty: not set
   camera: ""
   # CAN output: socketcan:IFACE, candump:FILE or none
@@ -212,6 +212,25 @@ localiser:
   policy: path
   # iterations remembered for ranking (T of thesis 5.5.3). [1, 1000]
   window_T: 20
+  place:
+    # place recognition (FAB-MAP) with no start node, or once lost, when the map has a vocabulary. true|false
+    enabled: true
+    # place recognition: recognised places verified per frame (at most N_p x N_r attempts in all). [0, 1024]
+    top_k: 4
+    # place recognition: inliers a fix with no prior needs (check iii; check iv has nothing to agree with). [3, 65536]
+    min_inliers: 40
+    # place recognition: a place's FAB-MAP posterior must reach this to be verified. [0, 1]
+    min_probability: 0
+    # capacity: words of the largest vocabulary a map may carry. [1, 16777216]
+    max_vocabulary_words: 65536
+    # capacity: words of one place-recognition query. [1, 65536]
+    max_query_words: 4096
+    # FAB-MAP detector model: p(word seen | it is there). (0, 1]
+    p_detect: 0.39
+    # FAB-MAP detector model: p(word seen | it is not there). [0, 1]
+    p_false: 0.005
+    # FAB-MAP: prior probability that a query is of a place not in the map. [0, 1]
+    p_new_place: 0.1
   match:
     # node match: window around a landmark's predicted position, pixels. (0, 1000]
     window_px: 40
@@ -315,6 +334,8 @@ pipeline:
   coast_sigma_m: 0.02
   # VO failed: per-frame rotation uncertainty floor of the constant-velocity motion, degrees (1 sigma). [0, 180]
   coast_sigma_deg: 0.2
+  # VO failing this long makes the pose a guess: LOST, and only place recognition can find the pod again, seconds (0: never). [0, 1000]
+  lost_after_blind_s: 1
   # extract the invariant cues on a thread of their own while VO runs (same output, less latency). true|false
   cue_thread: true
 

@@ -27,7 +27,9 @@ struct PodSettings {
   double rate_hz = 16;             // camera frames per second the frame loop runs at
   double status_rate_hz = 10;      // status frames per second on CAN
   int sensor_timeout_periods = 3;  // frame periods without a frame before the camera counts as lost
-  std::uint32_t start_node = 0;    // bundle node where the pod starts (no place recognition yet)
+  // Bundle node where the pod starts; -1: wherever place recognition (the map's FAB-MAP) finds it,
+  // or node 0 when the map has no vocabulary.
+  long long start_node = -1;
   std::string camera;              // "log:DIR" (live cameras later); empty: not set
   std::string can = "none";        // "socketcan:IFACE" | "candump:FILE" | "none"
   bool mlockall = true;            // lock every page after init so no frame ever page-faults
@@ -48,6 +50,7 @@ struct PipelineSettings {
   double coast_sigma_m = pipeline::PipelineConfig{}.coast_sigma_m;
   double coast_sigma_deg = pipeline::PipelineConfig{}.coast_sigma_deg;
   bool cue_thread = pipeline::PipelineConfig{}.cue_thread;
+  double lost_after_blind_s = pipeline::PipelineConfig{}.lost_after_blind_s;
   pipeline::PatchCueConfig patches;  // the patch cue's switch and ACF parameters (cues.patch.*)
 };
 

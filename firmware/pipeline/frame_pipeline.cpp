@@ -86,6 +86,9 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
   loc_ = std::make_unique<Localiser>(left_camera(calib_), calib_.width, calib_.height,
                                      fitted(cfg_.localiser, cfg_.pool, bundle_.header().node_count));
   loc_->set_map(bundle_.graph(), source_.get());
+  VocabularyView vocabulary;
+  PlaceIndexView places;
+  if (bundle_.place_recognition(vocabulary, places)) loc_->set_place_recognition(vocabulary, places);
   path_scratch_.clear();
   for (std::uint32_t k = 0; k < bundle_.path_edge_count(); ++k)
     path_scratch_.push_back({bundle_.path_edges()[k].path, bundle_.path_edges()[k].src, bundle_.path_edges()[k].dst});
@@ -97,6 +100,15 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
   runner_ = std::make_unique<runtime::LocalisationRunner>(*loc_, cfg_.pool);
   patches_on_ = acf_ && bundle_.header().patch_count > 0;
   return st;
+}
+
+bool FramePipeline::start(std::int64_t node) {
+  if (!loc_ || node >= std::int64_t(bundle_.header().node_count)) return false;
+  if (node >= 0 || !loc_->has_place_recognition())
+    loc_->seed(std::uint32_t(std::max<std::int64_t>(node, 0)), Eigen::Isometry3d::Identity());
+  else
+    loc_->unseed();
+  return true;
 }
 
 const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
@@ -111,6 +123,7 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
   // The motion the localiser carries its prior with. VO's when it worked; when it failed, coast on a
   // constant-velocity model (the last good motion) whose uncertainty grows with every such frame.
   out_.constant_velocity = false;
+  blind_frames_ = out_.vo.status == VoStatus::Ok || out_.vo.status == VoStatus::FirstFrame ? 0 : blind_frames_ + 1;
   if (out_.vo.status == VoStatus::Ok) {
     out_.motion = out_.vo.T_k_km1;
     out_.motion_cov = out_.vo.covariance;
@@ -145,19 +158,28 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
   out_.node_before = loc_->current_node();
   out_.T_before = loc_->T_node_robot() * out_.motion.inverse();
   out_.cov_before = propagate_pose_covariance(loc_->covariance(), out_.motion, out_.motion_cov);  // as begin_frame will
-  if (loc_->state() != LocaliserState::Uninitialised) {
-    const mapstore::BundleStatus st = bundle_.prefetch(out_.node_before, out_.T_before.inverse(),
-                                                       cfg_.localiser.search_radius_m + cfg_.prefetch_margin_m);
+  auto note = [&](const mapstore::BundleStatus& st) {
     // A region larger than the cache is not a fault: the nearest nodes are loaded.
     if (!st && st.error != mapstore::BundleError::Capacity) {
       out_.map_fault = true;
       map_problem_ = st;
     }
-  }
+  };
+  const double rate = clock.period_s() > 0 ? 1.0 / clock.period_s() : 16.0;
+  if (cfg_.lost_after_blind_s > 0 && blind_frames_ >= int(std::ceil(cfg_.lost_after_blind_s * rate)) && loc_->has_prior() &&
+      loc_->has_place_recognition())
+    loc_->lose();  // without place recognition the guess is all there is: keep coasting on it
+  // Place recognition first (no pose yet, or lost): the places it recognises are loaded with the region.
+  const int n_places = loc_->recognise(f.live, f.count);
+  if (loc_->has_prior())
+    note(bundle_.prefetch(out_.node_before, out_.T_before.inverse(), cfg_.localiser.search_radius_m + cfg_.prefetch_margin_m));
+  for (int k = 0; k < n_places; ++k)  // each place alone: a region of radius 0
+    note(bundle_.prefetch(loc_->place_candidates()[k], Eigen::Isometry3d::Identity(), 0.0));
   loc_->set_live_acf(acf_view_);
   out_.loc = runner_->process(out_.motion, out_.motion_cov, f.live, f.count, frame_index,
                               clock.localisation(t_in, out_.vo.features, extra_cues,
-                                                 f.count - cues_.count(FeatureType::BriefGray), patches_on_),
+                                                 f.count - cues_.count(FeatureType::BriefGray), patches_on_,
+                                                 loc_->last_query_descriptors()),
                               clock);
   return out_;
 }

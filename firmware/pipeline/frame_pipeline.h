@@ -44,6 +44,10 @@ struct PipelineConfig {
   // much added uncertainty per frame (1 sigma): its share of the last motion, plus a floor.
   double coast_sigma_fraction = 0.2;  // of the last motion's translation and rotation
   double coast_sigma_m = 0.02, coast_sigma_deg = 0.2;
+  // After this long with VO failing (the camera covered, blinded or broken) the constant-velocity pose
+  // is a guess: the localiser is LOST with no prior and only place recognition can find the robot
+  // again (Localiser::lose()). 0: never.
+  double lost_after_blind_s = 1.0;
 };
 
 struct FrameOutput {
@@ -67,11 +71,15 @@ class FramePipeline {
   // Opens the bundle (checked against this camera's calibration) and loads its path memory.
   mapstore::BundleStatus open_map(const char* path);
   void seed(std::uint32_t node, const Eigen::Isometry3d& T_node_robot) { loc_->seed(node, T_node_robot); }
-  // The camera jumped (a replayed log restarts): forget VO's previous frame and start from `node` again.
-  void restart(std::uint32_t node) {
+  // Where localisation starts (after open_map): on `node`, or, for node < 0, wherever place recognition
+  // finds the robot (node 0 when the map has no vocabulary). False when the node is outside the map.
+  bool start(std::int64_t node);
+  // The camera jumped (a replayed log restarts): forget VO's previous frame and start again.
+  void restart(std::int64_t node) {
     vo_.reset();
     have_motion_ = false;
-    if (loc_) loc_->seed(node, Eigen::Isometry3d::Identity());
+    blind_frames_ = 0;
+    start(node);
   }
 
   // t_in: when the frame came in (the wall clock's reference; ignored by the virtual clock).
@@ -116,6 +124,7 @@ class FramePipeline {
   FrameOutput out_;
   mapstore::BundleStatus map_problem_;
   bool have_motion_ = false;  // last_motion_ holds VO's last good motion
+  int blind_frames_ = 0;      // consecutive frames VO failed
   Eigen::Isometry3d last_motion_ = Eigen::Isometry3d::Identity();
 };
 

@@ -89,9 +89,9 @@ hal::Status PodRuntime::init(const PodOptions& o) {
     state_.store(std::uint8_t(can::PodState::fault));
   } else {
     map_revision_ = std::uint16_t(std::min<std::uint64_t>(pipe_->bundle().header().map_revision, 0xFFFE));
-    if (o.start_node >= pipe_->bundle().header().node_count)
-      return hal::Status::error("start node %u is outside the map (%u nodes)", o.start_node, pipe_->bundle().header().node_count);
-    pipe_->seed(o.start_node, Eigen::Isometry3d::Identity());
+    if (!pipe_->start(o.start_node))
+      return hal::Status::error("start node %lld is outside the map (%u nodes)", (long long)o.start_node,
+                                pipe_->bundle().header().node_count);
     state_.store(std::uint8_t(can::PodState::searching));
     if (!o.journal.empty()) {
       journal::JournalCapacity jc = o.journal_capacity;

@@ -40,7 +40,7 @@ struct PodOptions {
   double rate_hz = 16;             // camera rate; 0 = as fast as the pipeline runs (deadline: 1/16 s)
   double status_rate_hz = 10;
   int sensor_timeout_periods = 3;
-  std::uint32_t start_node = 0;
+  std::int64_t start_node = -1;    // -1: place recognition (FramePipeline::start)
   int loops = 1;                   // play the log this many times, re-seeding at the start node each time
   double linger_s = 0;             // after the camera stops: keep the heartbeat going this long
   bool mlock = true;

@@ -38,6 +38,7 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.pipeline.coast_sigma_fraction = c.pipeline.coast_sigma_fraction;
   o.pipeline.coast_sigma_m = c.pipeline.coast_sigma_m;
   o.pipeline.coast_sigma_deg = c.pipeline.coast_sigma_deg;
+  o.pipeline.lost_after_blind_s = c.pipeline.lost_after_blind_s;
   o.pipeline.cue_thread = c.pipeline.cue_thread;
   o.pipeline.patches = c.pipeline.patches;
   return o;

@@ -194,3 +194,47 @@ TEST(PlaceRecognition, NoHeapPerFrameWhileRecognising) {
   EXPECT_GE(queries, 20);
   EXPECT_GE(fixes, 19);
 }
+
+// lose(): the pose is a guess (a blind camera). LOST at once, no search around the stale pose, and the
+// first fix is a recognised place's; without a prior nothing is ranked from the graph search.
+TEST(PlaceRecognition, LoseDropsThePriorUntilARecognisedFix) {
+  const test::LandmarkWorld w(1, 200, {0}, FeatureType::SurfGray);
+  const test::WorldLandmarks source(w);
+  const PlaceModelOf model(w);
+  Localiser loc(test::world_camera(), 640, 480, config());
+  loc.set_map(w.graph.view(), &source);
+  loc.set_place_recognition(model.vocabulary.view(), model.index.view());
+  loc.seed(0, Eigen::Isometry3d::Identity());
+  runtime::LocalisationRunner runner(loc, runtime::PoolConfig{2, 2});
+  for (int f = 0; f < 10; ++f) {
+    const auto live = w.live(robot_at(w, f), 0, std::uint64_t(f));
+    loc.recognise(live.data(), int(live.size()));
+    ASSERT_TRUE(runner.process(motion(w, f), kMotionCov, live.data(), int(live.size()), std::uint64_t(f),
+                               runtime::Deadline::none(), kClock).out.localised);
+  }
+  loc.lose();
+  EXPECT_EQ(loc.state(), LocaliserState::Lost);
+  EXPECT_FALSE(loc.has_prior());
+  for (int f = 60; f < 64; ++f) {  // the robot is 25 m on; the stale pose is 20 m behind
+    const auto live = w.live(robot_at(w, f), 0, std::uint64_t(f));
+    const int places = loc.recognise(live.data(), int(live.size()));
+    const int ranked = loc.begin_frame(motion(w, f), kMotionCov, live.data(), int(live.size()), std::uint64_t(f));
+    if (f == 60) {
+      EXPECT_GE(places, 1);
+      EXPECT_EQ(ranked, places) << "only recognised places: nothing from the search around the stale pose";
+    } else {
+      EXPECT_EQ(places, 0) << "tracking again: no query";
+    }
+    for (int r = 0; r < ranked; ++r) {
+      EXPECT_EQ(loc.slot(r).recognised, f == 60);
+      loc.attempt(r, r % 2);
+    }
+    const LocaliserOutput out = loc.end_frame(ranked);
+    if (f == 60) {
+      ASSERT_TRUE(out.localised);
+      EXPECT_TRUE(out.relocalised);
+      EXPECT_TRUE(loc.has_prior());
+    }
+    EXPECT_LT(world_error_m(w, out, f), 0.05) << f;
+  }
+}

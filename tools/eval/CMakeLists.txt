@@ -18,6 +18,6 @@ target_include_directories(dub4_eval_accuracy PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dub4_eval_accuracy PUBLIC dub4_eval_report dub4_mapstore dub4_core PRIVATE dub4_warnings)
 
 # The dub4-eval executable (linking dub4_eval_report) is added below by the evaluation work.
-add_executable(dub4-eval eval_main.cpp localise_log.cpp)
+add_executable(dub4-eval eval_main.cpp localise_log.cpp relocalise.cpp)
 target_link_libraries(dub4-eval PRIVATE dub4_cli dub4_progress dub4_eval_accuracy dub4_eval_report dub4_pod dub4_pipeline dub4_host dub4_mapstore dub4_hal dub4_core
                                         dub4_warnings)

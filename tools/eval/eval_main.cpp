@@ -11,7 +11,9 @@
 //     --nvsn                   N-vs-N: a map from each log alone, localise every other log
 //     --cross-validate K       §3.2.3: K folds of the logs; each fold is localised against a map
 //                              built from the other folds' logs (no --map needed)
-//     --start-node N           bundle node every traverse starts from (default 0)
+//     --start-node N           bundle node every traverse starts from (default 0; -1: place recognition)
+//     --relocalise             place recognition (FAB-MAP): kidnapped starts at random frames of the
+//                              logs, then forced losses (--trials, --cover-trials, --trial-seed)
 //     --reference-experience ID  global accuracy's reference experience (default: the map's first)
 //     --no-deadline            every round runs (comparison only; default: the pod's 1/16 s budget on
 //                              the virtual clock, so runs are deterministic and what the pod would do)
@@ -33,6 +35,7 @@
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
 #include "tools/eval/localise_log.h"
+#include "tools/eval/relocalise.h"
 
 namespace {
 
@@ -45,7 +48,9 @@ struct Options {
   std::vector<dub4::RankingPolicy> policies;
   bool json = false, timing = false, experiences = false, record_paths = false, lifelong = false, nvsn = false;
   int folds = 0;
-  std::uint32_t start_node = 0;
+  bool relocalise = false;
+  dub4::eval::RelocaliseSettings reloc;
+  int start_node = 0;
   std::uint64_t reference_experience = 0;
   bool unbounded = false;
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
@@ -115,7 +120,15 @@ dub4::cli::Command command(Options& o) {
            cli::flag("--nvsn", "N-vs-N: a map from each log alone, every other log localised against it", o.nvsn),
            cli::value("--cross-validate", "K", "K folds of the logs, each against a map of the other folds (0: off)",
                       o.folds, 0, 1000),
-           cli::value("--start-node", "N", "bundle node every traverse starts from", o.start_node, 0, UINT32_MAX),
+           cli::flag("--relocalise",
+                     "place recognition: the pod started with no seed at random frames of the logs (kidnapped), then\n"
+                     "forced losses (the camera covered for 10 s); fixes scored against ground truth",
+                     o.relocalise),
+           cli::value("--trials", "N", "kidnapped starts (--relocalise)", o.reloc.trials, 1, 100000),
+           cli::value("--cover-trials", "N", "of those, forced losses (--relocalise)", o.reloc.cover_trials, 0, 100000),
+           cli::value("--trial-seed", "S", "the trials' start frames (--relocalise)", o.reloc.seed, 0, UINT64_MAX),
+           cli::value("--start-node", "N", "bundle node every traverse starts from (-1: found by place recognition)",
+                      o.start_node, -1, INT32_MAX),
            cli::value("--reference-experience", "ID",
                       "global accuracy's reference experience, a host id (0: the map's first)", o.reference_experience, 0,
                       std::uint64_t(INT64_MAX)),
@@ -137,6 +150,8 @@ dub4::cli::Command command(Options& o) {
 bool check(const Options& o, std::string& error) {
   if (o.folds != 0 && (o.folds < 2 || o.folds > int(o.logs.size())))
     error = "dub4-eval: --cross-validate K needs 2 <= K <= the number of logs";
+  else if (o.relocalise && (o.nvsn || o.folds))
+    error = "dub4-eval: --relocalise runs against --map alone";
   else if (o.map.empty() && !o.nvsn && !o.folds)
     error = "dub4-eval: needs --map (or --nvsn, --cross-validate)";
   return error.empty();
@@ -217,6 +232,35 @@ Result run_settings(const Options& o, dub4::eval::EvalReport& report) {
           if (auto r = export_to(db, bundle); !r) return r;
       }
   std::filesystem::remove(bundle);
+  return {};
+}
+
+// Place recognition: kidnapped starts and forced losses against one map.
+Result run_relocalise(const Options& o) {
+  dub4::mapstore::MapDb db;
+  if (auto r = db.open(o.map, false); !r) return r;
+  const std::string bundle = scratch_path(o, "map.dub4map");
+  if (auto r = export_to(db, bundle); !r) return r;
+  dub4::eval::RelocaliseSettings s = o.reloc;
+  s.eval.pod = dub4::pod::options_from_config(o.config);
+  s.eval.np = o.nps[0];
+  s.eval.nr = o.nrs[0];
+  s.eval.policy = o.policies[0];
+  s.eval.unbounded = o.unbounded;
+  std::copy(o.cues, o.cues + dub4::kPointCueCount, s.eval.pod.pipeline.cues.enabled);
+  s.eval.pod.pipeline.patches.enabled = o.cues[int(dub4::FeatureType::Patch)];
+  std::vector<dub4::eval::RelocaliseTrial> trials;
+  dub4::eval::RelocaliseSummary sum;
+  const Result r = dub4::eval::relocalise_logs(db, bundle, o.logs, s, trials, sum);
+  std::filesystem::remove(bundle);
+  if (!r) return r;
+  std::fprintf(stderr,
+               "kidnapped: %d/%d correct first fixes within %.0f s (%.1f %%), median %.2f s, %d wrong-place; "
+               "forced loss: %d/%d found again within %.0f s (%.1f %%), median %.2f s, %d wrong-place\n",
+               sum.fixed_correct, sum.trials, s.window_s, 100 * sum.fraction_correct, sum.median_time_to_fix_s, sum.wrong_place,
+               sum.recovered, sum.cover_trials, s.window_s, 100 * sum.fraction_recovered, sum.median_time_to_recover_s,
+               sum.recover_wrong_place);
+  if (o.json) std::printf("%s\n", dub4::eval::relocalise_json(trials, sum).c_str());
   return {};
 }
 
@@ -312,6 +356,13 @@ int main(int argc, char** argv) {
                  : o.lifelong ? "dub4 lifelong localisation"
                  : o.folds ? "dub4 cross-validation (" + std::to_string(o.folds) + " folds)"
                            : "dub4 localisation";
+  if (o.relocalise) {
+    if (const Result r = run_relocalise(o); !r) {
+      std::fprintf(stderr, "dub4-eval: %s\n", r.message.c_str());
+      return 1;
+    }
+    return 0;
+  }
   const Result r = o.nvsn ? run_nvsn(o, report) : o.folds ? run_cross_validation(o, report) : run_settings(o, report);
   if (!r) {
     std::fprintf(stderr, "dub4-eval: %s\n", r.message.c_str());

@@ -35,7 +35,25 @@ std::string log_of(const std::string& source) {
   return end == std::string::npos || end < pod.size() ? source : source.substr(pod.size(), end - pod.size());
 }
 
-// Ground truth of every map node: T_world_node from its own experience's log at the node's time.
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
+}
+
+std::string journal_scratch_path() {
+  static int serial = 0;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  return (dir / ("dub4-eval-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".journal")).string();
+}
+
+void remove_journal(const std::string& p) {
+  std::error_code ec;
+  for (const char* s : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(p + s, ec);
+}
+
+}  // namespace
+
 Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3d>& out,
                          std::vector<std::int64_t>& node_experience) {
   std::vector<mapstore::ExperienceInfo> exps;
@@ -68,24 +86,19 @@ Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3
   return {};
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
+pipeline::PipelineConfig pipeline_config(const EvalSettings& set, int channels) {
+  pipeline::PipelineConfig pc = set.pod.pipeline;
+  pc.localiser.policy = set.policy;
+  pc.pool.threads = set.np;
+  pc.pool.max_rounds = set.nr;
+  pc.camera_channels = channels;
+  return pc;
 }
 
-std::string journal_scratch_path() {
-  static int serial = 0;
-  const std::filesystem::path dir = std::filesystem::temp_directory_path();
-  return (dir / ("dub4-eval-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".journal")).string();
+runtime::FrameClock eval_clock(const EvalSettings& set) {
+  return set.unbounded ? runtime::FrameClock::virtual_clock(1e-3, 0)  // a 1000 s frame: every round runs
+                       : runtime::FrameClock::virtual_clock(set.pod.rate_hz > 0 ? set.pod.rate_hz : 16.0, set.pod.publish_margin_ms);
 }
-
-void remove_journal(const std::string& p) {
-  std::error_code ec;
-  for (const char* s : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(p + s, ec);
-}
-
-}  // namespace
 
 Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const std::string& log_dir,
                     const EvalSettings& set, TraverseResult& res, double* new_metres) {
@@ -94,12 +107,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   if (auto st = hal::RectifyingSource::open(log_dir, src, &png); !st) return Result::error(st.message);
   if (!src.log().has_ground_truth()) return Result::error(log_dir + ": no ground truth to evaluate against");
   const StereoCalib& c = src.calib();
-  pipeline::PipelineConfig pc = set.pod.pipeline;
-  pc.localiser.policy = set.policy;
-  pc.pool.threads = set.np;
-  pc.pool.max_rounds = set.nr;
-  pc.camera_channels = src.channels();
-  pipeline::FramePipeline pipe(c, pc);
+  pipeline::FramePipeline pipe(c, pipeline_config(set, src.channels()));
   if (auto st = pipe.open_map(bundle_path.c_str()); !st) return Result::error(st.message);
   const mapstore::MapBundle& bundle = pipe.bundle();
   std::vector<Eigen::Isometry3d> T_world_node;
@@ -109,8 +117,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
   GlobalReference reference;
   if (auto r = GlobalReference::build(node_experience, bundle.graph(), T_world_node, set.reference_experience, reference); !r)
     return r;
-  if (set.start_node >= bundle.header().node_count) return Result::error("start node outside the map");
-  pipe.seed(set.start_node, Eigen::Isometry3d::Identity());
+  if (!pipe.start(set.start_node)) return Result::error("start node outside the map");
 
   // The pod's journal: what it learns on this drive, merged into the host map afterwards.
   const bool learn = set.experiences || set.record_paths;
@@ -129,9 +136,7 @@ Result localise_log(mapstore::MapDb& db, const std::string& bundle_path, const s
     const double min_m = set.experiences ? set.pod.min_experience_m : std::numeric_limits<double>::infinity();
     recorder = std::make_unique<pod::JournalRecorder>(*journal, bundle, min_m, pipe.cues().capacity());
   }
-  const runtime::FrameClock clock =
-      set.unbounded ? runtime::FrameClock::virtual_clock(1e-3, 0)  // a 1000 s frame: every round runs
-                    : runtime::FrameClock::virtual_clock(set.pod.rate_hz > 0 ? set.pod.rate_hz : 16.0, set.pod.publish_margin_ms);
+  const runtime::FrameClock clock = eval_clock(set);
 
   const int ch = src.channels();
   std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * ch), r(l.size());

@@ -8,10 +8,14 @@
 // journal that `dub4-map merge`'s merge_journal then brings into the host map. Ground truth is read
 // after each frame is decided, only to score it (thesis §3.2.1, §7.4.3): node-local, through the
 // reported node's own ground truth, and global, through the graph to one reference experience.
+#include <Eigen/Geometry>
 #include <functional>
 #include <string>
+#include <vector>
 
+#include "firmware/pipeline/frame_pipeline.h"
 #include "firmware/pod/run_pod.h"
+#include "firmware/runtime/frame_clock.h"
 #include "mapstore/map_db.h"
 #include "tools/eval/eval_report.h"
 
@@ -22,7 +26,8 @@ struct EvalSettings {
   RankingPolicy policy = RankingPolicy::Path;
   bool experiences = false;      // the experience policy: failed stretches become experiences (journal, merge)
   bool record_paths = false;     // path memory of the outing (journal, merge)
-  std::uint32_t start_node = 0;  // bundle node index where every traverse starts (no place recognition yet)
+  // Bundle node index where every traverse starts; -1: where place recognition finds it (the pod's default).
+  std::int64_t start_node = 0;
   bool unbounded = false;        // no frame budget at all (comparison only; default: the pod's, virtual clock)
   std::int64_t reference_experience = 0;  // global accuracy's reference; 0: the map's first experience
   // The pod's configuration: pipeline (VO, localiser, cache, pool; np/nr/policy above override it),
@@ -30,6 +35,15 @@ struct EvalSettings {
   pod::PodOptions pod = pod::default_options();
   std::function<void(int done, int total)> progress;  // after each frame (nullable): the tool's progress line
 };
+
+// Ground truth of every map node (scoring only): T_world_node from its own experience's log at the
+// node's time, and each node's experience.
+mapstore::Result node_ground_truth(const mapstore::MapDb& db, std::vector<Eigen::Isometry3d>& out,
+                                   std::vector<std::int64_t>& node_experience);
+// The pod's pipeline configuration with the evaluation's N_p, N_r, policy and the log's channels.
+pipeline::PipelineConfig pipeline_config(const EvalSettings& settings, int channels);
+// The virtual clock the evaluation runs the pod's budget on (or no budget: settings.unbounded).
+runtime::FrameClock eval_clock(const EvalSettings& settings);
 
 // db: the host map the bundle was exported from (for node ground truth; written to by the merge when
 // experiences or record_paths is set). `bundle_path`: that map exported. new_metres: length of the
