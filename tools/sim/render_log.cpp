@@ -37,9 +37,9 @@ std::string params_hash(const RenderRequest& r) {
                   r.condition.c_str(), r.length_m, (unsigned long long)r.seed, (unsigned long long)r.world.world,
                   r.world.loop_length, (unsigned long long)r.world.changes, traffic_on(r) ? "|traffic" : "");
   else
-    std::snprintf(buf, sizeof buf, "%s|%s|len=%.3f|seed=%llu|world=%llu|grid|route=%s|route_seed=%llu|changes=%llu|traffic=%d",
+    std::snprintf(buf, sizeof buf, "%s|%s|len=%.3f|seed=%llu|world=%llu|grid %d|route=%s|route_seed=%llu|changes=%llu|traffic=%d",
                   kSimVersion, r.condition.c_str(), r.length_m, (unsigned long long)r.seed,
-                  (unsigned long long)r.world.world, route_spec_text(r.route).c_str(),
+                  (unsigned long long)r.world.world, kNetworkVersion, route_spec_text(r.route).c_str(),
                   (unsigned long long)route_of(r).seed, (unsigned long long)r.world.changes, int(traffic_on(r)));
   char out[17];
   std::snprintf(out, sizeof out, "%016llx", (unsigned long long)fnv1a(buf));
