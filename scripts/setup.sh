@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Installs the Debian packages dub4 needs to build and test. Idempotent: does
 # nothing when every package is already installed.
+#   scripts/setup.sh               the build's and the test suite's packages (below)
+#   scripts/setup.sh PACKAGE...    those packages instead (scripts/cross-aarch64.sh: the cross
+#                                  compiler, QEMU and the :arm64 libraries)
 set -euo pipefail
 
 PACKAGES=(
@@ -16,6 +19,11 @@ PACKAGES=(
   chromium  # only for test_eval_report: renders the HTML evaluation report headless
   nodejs    # only for the CAN tests: npm's candied decodes our candump logs with our DBC
 )
+check_npm=1
+if [[ $# -gt 0 ]]; then
+  PACKAGES=("$@")
+  check_npm=0
+fi
 
 is_installed() {
   local status
@@ -29,7 +37,7 @@ missing_packages() {
     is_installed "$p" || echo "$p"
   done
   # Debian's nodejs ships without npm; some nodejs builds include it. Ask for the package only if absent.
-  command -v npm >/dev/null 2>&1 || echo npm
+  [[ $check_npm -eq 0 ]] || command -v npm >/dev/null 2>&1 || echo npm
 }
 
 if ! command -v dpkg-query >/dev/null 2>&1; then
