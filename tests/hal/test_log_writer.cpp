@@ -4,6 +4,8 @@
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <new>
 #include <vector>
 
@@ -120,6 +122,27 @@ TEST(StereoLogWriter, StalePartialIsReplaced) {
   write_test_log(dir, 1, 1, false);
   EXPECT_EQ(frame_count(dir), 1);
   EXPECT_FALSE(fs::exists(dir + "/left/999999.ppm"));
+}
+
+TEST(StereoLogWriter, AddedFileIsPublishedWithTheLogAndOwnNamesAreRefused) {
+  TempDir tmp;
+  const std::string dir = tmp.path("log");
+  hal::StereoLogWriter writer;
+  ASSERT_TRUE(writer.open(dir, test_calib(), test_meta()).ok);
+  ASSERT_TRUE(write_test_frames(writer, 2, 1, true).ok);
+  ASSERT_TRUE(writer.add_file("route.txt", "street 1 + 0 10\n").ok);
+  EXPECT_FALSE(fs::exists(dir + "/route.txt"));  // not before the commit
+  ASSERT_TRUE(writer.commit().ok);
+  std::ifstream in(dir + "/route.txt");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "street 1 + 0 10\n");
+  EXPECT_EQ(frame_count(dir), 2);  // the reader takes the extra file in its stride
+  for (const char* bad : {"meta.yml", "groundtruth.txt", "left", "../route.txt", "sub/route.txt", ".hidden", ""}) {
+    hal::StereoLogWriter w;
+    ASSERT_TRUE(w.open(tmp.path("other"), test_calib(), test_meta()).ok);
+    EXPECT_TRUE(fails_with(w.add_file(bad, "x"), {"cannot be added"})) << bad;
+    EXPECT_FALSE(fs::exists(tmp.path("other") + ".partial")) << bad;
+  }
 }
 
 TEST(Pnm, HeaderWithCommentsIsRead) {
