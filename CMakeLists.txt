@@ -15,6 +15,15 @@ option(DUB4_BUILD_BENCH "Build the benchmarks" ON)
 
 include(cmake/Dependencies.cmake)
 
+# The same floating-point results on x86-64 and aarch64 (docs/ECU.md). aarch64 has fused multiply-add
+# and GCC contracts a * b + c into it by default, and Eigen's NEON packets call it explicitly
+# (pmadd, under __ARM_FEATURE_FMA); baseline x86-64 has no FMA. Unfused everywhere, the pod's float
+# and double arithmetic rounds the same on both. (On x86-64 the flags would change nothing.)
+option(DUB4_PORTABLE_FP "No FMA contraction on aarch64: the same floating-point results as x86-64" ON)
+if(DUB4_PORTABLE_FP AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  add_compile_options(-ffp-contract=off -U__ARM_FEATURE_FMA)
+endif()
+
 # Warnings apply to our code only; third-party headers are SYSTEM includes.
 add_library(dub4_warnings INTERFACE)
 target_compile_options(dub4_warnings INTERFACE -Wall -Wextra -Werror)

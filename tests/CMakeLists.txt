@@ -7,8 +7,33 @@ function(dub4_test name)
   target_compile_definitions(${name} PRIVATE
     DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     DUB4_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  # Each test is labelled with its binary, so that `ctest -L` runs whole suites (the QEMU subset of
+  # scripts/cross-aarch64.sh).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${name})
 endfunction()
+
+# The program a test starts for TARGET, as DUB4_..._TOOL. In a cross build
+# (cmake/toolchain-aarch64-linux-gnu.cmake) the tools are aarch64 programs the build machine cannot
+# exec, and ctest runs only the test itself under CMAKE_CROSSCOMPILING_EMULATOR: the test then gets
+# a shell script that execs the tool under the same emulator (exec, so a signal sent to it reaches
+# the tool).
+function(dub4_tool_path out target)
+  if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR "' '" emulator)
+    set(wrapper ${CMAKE_CURRENT_BINARY_DIR}/emulated/${target})
+    file(GENERATE OUTPUT ${wrapper}
+      CONTENT "#!/bin/sh\nexec '${emulator}' '$<TARGET_FILE:${target}>' \"$@\"\n"
+      FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+    set(${out} ${wrapper} PARENT_SCOPE)
+  else()
+    set(${out} $<TARGET_FILE:${target}> PARENT_SCOPE)
+  endif()
+endfunction()
+foreach(tool dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4-place dub4)
+  string(TOUPPER ${tool} var)
+  string(REPLACE "-" "_" var ${var})
+  dub4_tool_path(${var}_PATH ${tool})  # DUB4_SIM_PATH, ..., DUB4_PATH (the pod)
+endforeach()
 
 dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp core/test_lossless_codec.cpp)
 target_link_libraries(test_core PRIVATE dub4_core)
@@ -60,7 +85,7 @@ target_include_directories(test_mapstore PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo 
 
 dub4_test(test_map_tool mapstore/test_map_tool.cpp)
 target_link_libraries(test_map_tool PRIVATE dub4_mapstore dub4_sim)
-target_compile_definitions(test_map_tool PRIVATE DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>")
+target_compile_definitions(test_map_tool PRIVATE DUB4_MAP_TOOL="${DUB4_MAP_PATH}")
 add_dependencies(test_map_tool dub4-map)
 
 dub4_test(test_worker_pool runtime/test_worker_pool.cpp)
@@ -121,7 +146,7 @@ dub4_test(test_journal journal/test_journal.cpp journal/test_journal_merge_refus
           journal/test_merge_cli.cpp)
 target_link_libraries(test_journal PRIVATE dub4_journal dub4_mapstore SQLite::SQLite3)
 target_include_directories(test_journal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
-target_compile_definitions(test_journal PRIVATE DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>")
+target_compile_definitions(test_journal PRIVATE DUB4_MAP_TOOL="${DUB4_MAP_PATH}")
 add_dependencies(test_journal dub4-map)
 
 dub4_test(test_pod_config config/test_pod_config.cpp config/test_pod_config_errors.cpp
@@ -132,17 +157,17 @@ target_link_libraries(test_pod_config PRIVATE dub4_pod_config dub4_journal)
 dub4_test(test_eval_tool eval/test_eval_tool.cpp)
 target_link_libraries(test_eval_tool PRIVATE dub4_host dub4_sim dub4_mapstore)
 target_include_directories(test_eval_tool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/pod)
-target_compile_definitions(test_eval_tool PRIVATE DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>")
+target_compile_definitions(test_eval_tool PRIVATE DUB4_EVAL_TOOL="${DUB4_EVAL_PATH}")
 add_dependencies(test_eval_tool dub4-eval)
 
 # The flag tables (firmware/config/cli_flags.h), and every program's --help against its parser and README.
 dub4_test(test_cli tools/test_cli_flags.cpp tools/test_tool_help.cpp)
 target_link_libraries(test_cli PRIVATE dub4_cli)
 target_compile_definitions(test_cli PRIVATE
-  DUB4_SIM_TOOL="$<TARGET_FILE:dub4-sim>" DUB4_IMPORT_TOOL="$<TARGET_FILE:dub4-import>"
-  DUB4_VO_TOOL="$<TARGET_FILE:dub4-vo>" DUB4_MAP_TOOL="$<TARGET_FILE:dub4-map>"
-  DUB4_EVAL_TOOL="$<TARGET_FILE:dub4-eval>" DUB4_POD_TOOL="$<TARGET_FILE:dub4>"
-  DUB4_PLACE_TOOL="$<TARGET_FILE:dub4-place>")
+  DUB4_SIM_TOOL="${DUB4_SIM_PATH}" DUB4_IMPORT_TOOL="${DUB4_IMPORT_PATH}"
+  DUB4_VO_TOOL="${DUB4_VO_PATH}" DUB4_MAP_TOOL="${DUB4_MAP_PATH}"
+  DUB4_EVAL_TOOL="${DUB4_EVAL_PATH}" DUB4_POD_TOOL="${DUB4_PATH}"
+  DUB4_PLACE_TOOL="${DUB4_PLACE_PATH}")
 add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4 dub4-place)
 
 # The progress reporter of the host tools (tools/common/progress.h).
@@ -155,5 +180,10 @@ target_link_libraries(test_place_eval PRIVATE dub4_place_eval dub4_host)
 # dub4-place end to end (the binary) on a synthetic folder pair, with the vocabulary the repository ships.
 dub4_test(test_place_tool place_eval/test_place_tool.cpp)
 target_link_libraries(test_place_tool PRIVATE dub4_host)
-target_compile_definitions(test_place_tool PRIVATE DUB4_PLACE_TOOL="$<TARGET_FILE:dub4-place>")
+target_compile_definitions(test_place_tool PRIVATE DUB4_PLACE_TOOL="${DUB4_PLACE_PATH}")
 add_dependencies(test_place_tool dub4-place)
+
+# The universal intrinsics' target (NEON on aarch64, SSE2+ on x86-64) and scalar references of the
+# vectorised kernels that had none elsewhere (issue 16; docs/ECU.md).
+dub4_test(test_simd simd/test_simd.cpp)
+target_link_libraries(test_simd PRIVATE dub4_core)

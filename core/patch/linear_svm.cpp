@@ -18,7 +18,23 @@ float LinearSvm::score(const float* x) const {
 
 namespace {
 
-// sum a[j] * b[j], in float with universal intrinsics (a fixed summation order: deterministic).
+#if CV_SIMD
+// The lanes of v summed in one order on every ISA: halves added pairwise, (l0 + l2) + (l1 + l3) for
+// four lanes, which is SSE2's v_reduce_sum; NEON's adds neighbours first, so v_reduce_sum itself would
+// round differently on aarch64 (docs/ECU.md).
+float reduce_sum_fixed_order(const cv::v_float32& v) {
+  constexpr int L = cv::v_float32::nlanes;
+  alignas(64) float lanes[L];
+  cv::v_store_aligned(lanes, v);
+  for (int half = L / 2; half >= 1; half /= 2)
+    for (int i = 0; i < half; ++i) lanes[i] = lanes[i] + lanes[i + half];
+  return lanes[0];
+}
+#endif
+
+// sum a[j] * b[j], in float with universal intrinsics (a fixed summation order: deterministic, and
+// the same on x86-64 and aarch64: products and sums are rounded separately, never fused, as v_fma
+// would be on NEON).
 float dot(const float* a, const float* b, std::size_t n) {
   std::size_t j = 0;
   float s = 0;
@@ -26,22 +42,22 @@ float dot(const float* a, const float* b, std::size_t n) {
   constexpr std::size_t L = std::size_t(cv::v_float32::nlanes);
   cv::v_float32 acc0 = cv::vx_setzero_f32(), acc1 = cv::vx_setzero_f32();
   for (; j + 2 * L <= n; j += 2 * L) {
-    acc0 = cv::v_fma(cv::vx_load(a + j), cv::vx_load(b + j), acc0);
-    acc1 = cv::v_fma(cv::vx_load(a + j + L), cv::vx_load(b + j + L), acc1);
+    acc0 = acc0 + cv::vx_load(a + j) * cv::vx_load(b + j);
+    acc1 = acc1 + cv::vx_load(a + j + L) * cv::vx_load(b + j + L);
   }
-  s = cv::v_reduce_sum(acc0 + acc1);
+  s = reduce_sum_fixed_order(acc0 + acc1);
 #endif
   for (; j < n; ++j) s += a[j] * b[j];
   return s;
 }
 
-// w += step * x.
+// w += step * x (multiply, then add: unfused on every ISA).
 void axpy(float step, const float* x, float* w, std::size_t n) {
   std::size_t j = 0;
 #if CV_SIMD
   constexpr std::size_t L = std::size_t(cv::v_float32::nlanes);
   const cv::v_float32 k = cv::vx_setall_f32(step);
-  for (; j + L <= n; j += L) cv::v_store(w + j, cv::v_fma(k, cv::vx_load(x + j), cv::vx_load(w + j)));
+  for (; j + L <= n; j += L) cv::v_store(w + j, cv::vx_load(w + j) + k * cv::vx_load(x + j));
 #endif
   for (; j < n; ++j) w[j] += step * x[j];
 }

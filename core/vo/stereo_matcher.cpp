@@ -1,35 +1,21 @@
 #include "core/vo/stereo_matcher.h"
 
-#include <opencv2/core/hal/intrin.hpp>
-
 #include <algorithm>
 #include <climits>
 #include <cmath>
+
+#include "core/vo/patch_sad.h"
 
 namespace dub4 {
 namespace {
 
 constexpr int kHalfW = 7, kHalfH = 3;  // patch x in [-7, 7], y in [-3, 3]: centred on the corner
 
-// Lane masks over a 16-byte row starting at x - 7: the 15 patch columns, its left half [-7, 0] and
-// its right half [0, 7]. A symmetric patch matters: a half-pixel offset between the patch centre
-// and the corner biases disparity wherever depth varies across the patch (walls seen obliquely).
-alignas(16) constexpr std::uint8_t kMasks[3][16] = {
-    {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 0},
-    {255, 255, 255, 255, 255, 255, 255, 255, 0, 0, 0, 0, 0, 0, 0, 0},
-    {0, 0, 0, 0, 0, 0, 0, 255, 255, 255, 255, 255, 255, 255, 255, 0}};
-
-// SAD of the masked 16x7 window at (xl, yl) in `a` against (xr, yr) in `b`: one SIMD absolute
-// difference per row (SSE2 / NEON through OpenCV's universal intrinsics).
+// SAD of the 15x7 patch at (xl, yl) in `a` against (xr, yr) in `b` (core/vo/patch_sad.h): the whole
+// patch or one half. A symmetric patch matters: a half-pixel offset between the patch centre and the
+// corner biases disparity wherever depth varies across the patch (walls seen obliquely).
 inline unsigned masked_sad(ConstImageU8 a, int xl, int yl, ConstImageU8 b, int xr, int yr, int mask_index) {
-  const cv::v_uint8x16 mask = cv::v_load(kMasks[mask_index]);
-  unsigned sum = 0;
-  for (int dy = -kHalfH; dy <= kHalfH; ++dy) {
-    const cv::v_uint8x16 pa = cv::v_load(a.row(yl + dy) + xl - kHalfW);
-    const cv::v_uint8x16 pb = cv::v_load(b.row(yr + dy) + xr - kHalfW);
-    sum += cv::v_reduce_sum(cv::v_absdiff(pa, pb) & mask);
-  }
-  return sum;
+  return sad_15x7(a.data, a.stride, xl, yl, b.data, b.stride, xr, yr, SadWindow(mask_index));
 }
 
 inline unsigned patch_sad(ConstImageU8 a, int xl, int yl, ConstImageU8 b, int xr, int yr) {

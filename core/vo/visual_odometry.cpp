@@ -1,12 +1,11 @@
 #include "core/vo/visual_odometry.h"
 
-#include <opencv2/core/hal/intrin.hpp>
-
 #include <algorithm>
 #include <climits>
 #include <cmath>
 
 #include "core/image/grayscale.h"
+#include "core/vo/patch_sad.h"
 #include "core/vo/stereo_depth.h"
 
 namespace dub4 {
@@ -183,19 +182,6 @@ int VisualOdometry::associate(const Frame& prev, const Frame& live, const Eigen:
 
 namespace {
 
-// SAD of 15x7 patches centred at (xa, ya) in a and (xb, yb) in b (16-byte rows, last lane masked
-// so the patch is symmetric about the corner); both inside the image.
-inline unsigned sad15x7(const std::uint8_t* a, const std::uint8_t* b, int stride, int xa, int ya, int xb, int yb) {
-  alignas(16) static constexpr std::uint8_t kMask[16] = {255, 255, 255, 255, 255, 255, 255, 255,
-                                                         255, 255, 255, 255, 255, 255, 255, 0};
-  const cv::v_uint8x16 mask = cv::v_load(kMask);
-  unsigned s = 0;
-  for (int dy = -3; dy <= 3; ++dy)
-    s += cv::v_reduce_sum(
-        cv::v_absdiff(cv::v_load(a + (ya + dy) * stride + xa - 7), cv::v_load(b + (yb + dy) * stride + xb - 7)) & mask);
-  return s;
-}
-
 float parabola_vertex(float l, float c, float r) {
   const float denom = l + r - 2.0f * c;
   return denom > 0 ? std::clamp(0.5f * (l - r) / denom, -0.5f, 0.5f) : 0.0f;
@@ -218,7 +204,7 @@ void VisualOdometry::refine_subpixel(const Frame& prev, const Frame& live) {
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx)
           c[dy + 1][dx + 1] = inside(xl + dx, yl + dy)
-                                  ? sad15x7(prev.smooth.data(), live.smooth.data(), W, xp, yp, xl + dx, yl + dy)
+                                  ? sad_15x7(prev.smooth.data(), W, xp, yp, live.smooth.data(), W, xl + dx, yl + dy)
                                   : UINT_MAX;
       int bx = 0, by = 0;
       for (int dy = -1; dy <= 1; ++dy)
