@@ -175,12 +175,16 @@ int cmd_eval(int argc, char** argv) {
     dub4::place::ModelResult m;
     m.key = key;
     m.label = label;
-    m.matches = dub4::place::match_queries(index, cfg, query_words);
+    if (Status st = dub4::place::match_queries(index, cfg, query_words, m.matches); !st) return st;
     m.curve = dub4::place::precision_recall(m.matches, ref.size(), o.tolerance);
     report.models.push_back(std::move(m));
+    return Status::success();
   };
-  if (o.model != "naive-bayes") run(dub4::PlaceModel::FabMap, "fabmap", "FAB-MAP (Chow-Liu tree)");
-  if (o.model != "fabmap") run(dub4::PlaceModel::NaiveBayes, "baseline", "naive Bayes (independent words)");
+  if (o.model != "naive-bayes")
+    if (Status st = run(dub4::PlaceModel::FabMap, "fabmap", "FAB-MAP (Chow-Liu tree)"); !st) return fail(st.message);
+  if (o.model != "fabmap")
+    if (Status st = run(dub4::PlaceModel::NaiveBayes, "baseline", "naive Bayes (independent words)"); !st)
+      return fail(st.message);
 
   if (!o.html.empty()) {
     const std::string page = dub4::place::place_html(report);

@@ -41,11 +41,12 @@ Status describe_sequence(const ImageSequence& seq, const VocabularyView& vocab, 
   return Status::success();
 }
 
-std::vector<QueryMatch> match_queries(const PlaceIndex& index, const FabMapConfig& cfg,
-                                      const std::vector<ImageWords>& queries) {
+Status match_queries(const PlaceIndex& index, const FabMapConfig& cfg, const std::vector<ImageWords>& queries,
+                     std::vector<QueryMatch>& out) {
   const PlaceIndexView view = index.view();
-  std::vector<QueryMatch> out(queries.size());
-  if (view.place_count == 0) return out;
+  out.assign(queries.size(), QueryMatch{});
+  if (const char* why = check_fabmap_config(cfg)) return Status::error("%s", why);
+  if (view.place_count == 0) return Status::success();
   std::uint32_t most_words = 1;
   for (const ImageWords& q : queries) most_words = std::max(most_words, std::uint32_t(q.words.size()));
   FabMapQuery fabmap(view.place_count, view.word_count, most_words);
@@ -54,7 +55,10 @@ std::vector<QueryMatch> match_queries(const PlaceIndex& index, const FabMapConfi
     const ImageWords& q = queries[i];
     double p_new = 0;
     const int n = fabmap.query(view, cfg, q.words.data(), int(q.words.size()), cand.data(), int(cand.size()), &p_new);
-    if (n <= 0) continue;
+    if (n < 0)
+      return Status::error("query %zu: FabMapQuery refused the index of %u places and %u words", i, view.place_count,
+                           view.word_count);
+    if (n == 0) continue;
     QueryMatch& m = out[i];
     m.best = int(cand[0].place);
     m.probability = cand[0].probability;
@@ -71,7 +75,7 @@ std::vector<QueryMatch> match_queries(const PlaceIndex& index, const FabMapConfi
     }
     m.score = rest > 0 ? -std::log(rest) : std::numeric_limits<double>::max();
   }
-  return out;
+  return Status::success();
 }
 
 }  // namespace dub4::place

@@ -32,8 +32,9 @@ hal::Status describe_sequence(const ImageSequence& seq, const VocabularyView& vo
 // score precision_recall sweeps: the posterior on the logit scale, log(p_best / (1 - p_best)), where
 // 1 - p_best is the posterior of every other place and of the new place, summed from their
 // log-likelihoods relative to the best (so a confident query scores, say, 300 rather than p = 1.0).
-// An index with no places leaves every best at -1.
-std::vector<QueryMatch> match_queries(const PlaceIndex& index, const FabMapConfig& cfg,
-                                      const std::vector<ImageWords>& queries);
+// An index with no places leaves every best at -1. Fails (naming the query) only when FabMapQuery
+// refuses the index or cfg (check_fabmap_config), never on a query's content.
+hal::Status match_queries(const PlaceIndex& index, const FabMapConfig& cfg, const std::vector<ImageWords>& queries,
+                          std::vector<QueryMatch>& out);
 
 }  // namespace dub4::place

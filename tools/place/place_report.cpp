@@ -87,7 +87,7 @@ std::string place_json(const PlaceReport& r) {
     dw.num("p_detect", r.p_detect);
     dw.num("p_false", r.p_false);
     dw.num("p_new_place", r.p_new_place);
-    w.raw("model", d + "}");
+    w.raw("fabmap_config", d + "}");
   }
   for (const ModelResult& m : r.models) w.raw(m.key.c_str(), model_json(m));
   return out + "\n}\n";
