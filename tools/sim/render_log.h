@@ -13,8 +13,8 @@ namespace dub4::sim {
 
 // Bumped whenever rendering changes what a log looks like, so cached logs are not reused wrongly.
 constexpr const char* kSimVersion = "dub4-sim 2";
-// Bumped whenever a grid log changes (network, routes, traffic) while the loop's do not.
-constexpr int kNetworkVersion = 2;
+// Bumped whenever a grid log changes (network, routes, traffic) while the loop's do not (3: verges meet).
+constexpr int kNetworkVersion = 3;
 
 struct RenderRequest {
   std::string condition = "overcast";

@@ -134,7 +134,13 @@ void side_segment(const World& w, MeshBuilder& mb, const StreetCtx& sc, double s
   // Verge out to where this stretch stops being the nearest road (inside bends, near other streets).
   auto reach = [&](double s) {
     double d = 30;
-    while (d > 9 && sc.net.distance_to_road(r.at(s).p + side * d * r.at(s).right) < d - 0.5) d -= 1;
+    if (sc.closed) {  // the loop, as it always was
+      while (d > 9 && sc.net.distance_to_road(r.at(s).p + side * d * r.at(s).right) < d - 0.5) d -= 1;
+      return d;
+    }
+    // A grid street: to within 0.25 m of where the next street's verge begins, so two streets'
+    // verges meet without a gap of open ground between them.
+    while (d > 9 && sc.net.distance_to_road(r.at(s).p + side * d * r.at(s).right) < d - 0.05) d -= 0.25;
     return d;
   };
   const double e0 = reach(s0), e1 = reach(s1);
