@@ -120,9 +120,7 @@ dub4::cli::Command command(Options& o) {
            cli::flag("--nvsn", "N-vs-N: a map from each log alone, every other log localised against it", o.nvsn),
            cli::value("--cross-validate", "K", "K folds of the logs, each against a map of the other folds (0: off)",
                       o.folds, 0, 1000),
-           cli::flag("--relocalise",
-                     "place recognition: the pod started with no seed at random frames of the logs (kidnapped), then\n"
-                     "forced losses (the camera covered for 10 s); fixes scored against ground truth",
+           cli::flag("--relocalise", "place recognition: kidnapped starts at random frames, then 10 s of covered camera",
                      o.relocalise),
            cli::value("--trials", "N", "kidnapped starts (--relocalise)", o.reloc.trials, 1, 100000),
            cli::value("--cover-trials", "N", "of those, forced losses (--relocalise)", o.reloc.cover_trials, 0, 100000),
