@@ -34,6 +34,7 @@
 #include "tools/common/cue_list.h"
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
+#include "tools/common/vocab_stage.h"
 #include "tools/eval/localise_log.h"
 #include "tools/eval/relocalise.h"
 
@@ -49,6 +50,7 @@ struct Options {
   bool json = false, timing = false, experiences = false, record_paths = false, lifelong = false, nvsn = false;
   int folds = 0;
   bool relocalise = false;
+  std::string vocab = dub4::host::shipped_vocabulary_path();  // of the maps built here (--nvsn, --cross-validate)
   dub4::eval::RelocaliseSettings reloc;
   int start_node = 0;
   std::uint64_t reference_experience = 0;
@@ -134,6 +136,8 @@ dub4::cli::Command command(Options& o) {
                      "every round runs (comparison only; default: the pod's 1/16 s budget on the virtual clock)",
                      o.unbounded),
            cli::value("--report", "FILE.html", "write the HTML report", o.report),
+           cli::value("--vocab", "FILE", "place-recognition vocabulary of the maps built here (--nvsn, --cross-validate); none: none",
+                      o.vocab),
            dub4::host::cues_flag(o.cues),
            cli::custom("--set", "NAME=VALUE",
                        "set one pod parameter (dub4 run --print-config lists them); --cues and the flags above win",
@@ -186,6 +190,13 @@ dub4::host::BuildConfig build_config(const Options& o) {
   std::copy(o.cues, o.cues + dub4::kPointCueCount, b.cues.enabled);
   b.patches = o.cues[int(dub4::FeatureType::Patch)];
   return b;
+}
+
+// A map built here gets the place-recognition vocabulary, as `dub4-map build` gives it by default.
+Result give_vocabulary(const Options& o, dub4::mapstore::MapDb& db) {
+  if (o.vocab == "none") return {};
+  std::string what;
+  return dub4::host::give_map_vocabulary(db, o.vocab, false, what);
 }
 
 // Every log with every (policy, N_p) setting against one map.
@@ -279,6 +290,7 @@ Result run_nvsn(const Options& o, dub4::eval::EvalReport& report) {
       dub4::mapstore::MapDb db;
       dub4::host::BuildSummary sum;
       if (auto r = db.open(dbp, true); !r) return r;
+      if (auto r = give_vocabulary(o, db); !r) return r;
       if (auto r = dub4::host::build_experience_with_progress(db, o.logs[i], &png, sum, build_config(o)); !r) return r;
       if (auto r = export_to(db, bundle); !r) return r;
       for (std::size_t j = 0; j < o.logs.size(); ++j) {
@@ -318,6 +330,7 @@ Result run_cross_validation(const Options& o, dub4::eval::EvalReport& report) {
     {
       dub4::mapstore::MapDb db;
       if (auto r = db.open(f.map, true); !r) return r;
+      if (auto r = give_vocabulary(o, db); !r) return r;
       for (std::size_t i = 0; i < o.logs.size(); ++i) {
         if (int(i) % o.folds == fold) {
           f.logs.push_back(o.logs[i]);
