@@ -94,3 +94,8 @@ target_link_libraries(bench_patch PRIVATE dub4_core dub4_hal dub4_host dub4_warn
 # FAB-MAP (issue 13): query time on 10 000 places, Chow-Liu, vocabulary training, quantisation.
 add_executable(bench_place bench_place.cpp)
 target_link_libraries(bench_place PRIVATE dub4_core dub4_warnings)
+
+# The pod's init-time memory budget for a pod.yml, term by term (issue 16's size and budget report).
+add_executable(bench_memory_budget bench_memory_budget.cpp)
+target_link_libraries(bench_memory_budget PRIVATE dub4_pod_config dub4_warnings)
+target_compile_definitions(bench_memory_budget PRIVATE DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
