@@ -286,6 +286,19 @@ TEST(MapTool, TrainsAVocabularyThatTheMapAndItsBundleCarry) {
     EXPECT_GT(pod.header().place_word_count, pod.header().node_count * 16u);
   }
 
+  // A map that has a vocabulary keeps it when a build names none (the default is the shipped one);
+  // a --vocab named replaces it.
+  ASSERT_EQ(run_capture(tool + " build " + log + " --cues surf-gray --map " + db, out), 0) << out;
+  ASSERT_EQ(run_capture(tool + " info " + db + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_words\": " + std::to_string(v.vocabulary.word_count) + ","), std::string::npos) << out;
+  EXPECT_NE(out.find("\"experiences\": 2"), std::string::npos) << out;
+  dub4::mapstore::PlaceVocabulary shipped;
+  ASSERT_TRUE(dub4::mapstore::read_vocabulary_file(DUB4_SOURCE_DIR "/mapstore/data/town-w9.d4voc", shipped).ok);
+  ASSERT_EQ(run_capture(tool + " build --map " + db + " --vocab " DUB4_SOURCE_DIR "/mapstore/data/town-w9.d4voc", out), 0) << out;
+  EXPECT_NE(out.find("replaced the map's vocabulary"), std::string::npos) << out;
+  ASSERT_EQ(run_capture(tool + " info " + db + " --json", out), 0) << out;
+  EXPECT_NE(out.find("\"vocabulary_words\": " + std::to_string(shipped.vocabulary.word_count) + ","), std::string::npos) << out;
+
   // A damaged vocabulary is refused, named, before anything is built; without a log and --vocab,
   // build is a usage error.
   {
