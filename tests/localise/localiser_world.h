@@ -122,6 +122,19 @@ struct LandmarkWorld {
   }
 };
 
+// The robot drives experience 0's line, 0.5 m per frame, 0.2 m to its right.
+inline Eigen::Isometry3d robot_at(const LandmarkWorld& w, int frame) {
+  const std::uint32_t n = std::uint32_t(frame / 2) % w.graph.nodes_per_experience;
+  return w.graph.T_world_node[n] * Eigen::Translation3d(0.5 * (frame % 2), 0.2, 0);
+}
+inline Eigen::Isometry3d motion(const LandmarkWorld& w, int frame) {
+  return frame == 0 ? Eigen::Isometry3d::Identity() : robot_at(w, frame).inverse() * robot_at(w, frame - 1);
+}
+// How far the localiser's pose, through its node, is from where the robot is.
+inline double world_error_m(const LandmarkWorld& w, const LocaliserOutput& o, int frame) {
+  return ((w.graph.T_world_node[o.node] * o.T_node_robot).translation() - robot_at(w, frame).translation()).norm();
+}
+
 class WorldLandmarks final : public NodeLandmarkSource {
  public:
   explicit WorldLandmarks(const LandmarkWorld& w) : w_(w) {}

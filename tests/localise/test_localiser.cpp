@@ -13,20 +13,13 @@ using namespace dub4;
 
 namespace {
 
+using test::motion;
+using test::robot_at;
+using test::world_error_m;
+
 const Eigen::Matrix<double, 6, 6> kMotionCov = Eigen::Matrix<double, 6, 6>::Identity() * 1e-6;
 const runtime::FrameClock kClock = runtime::FrameClock::virtual_clock(16, 2);
 
-
-// The robot drives experience 0's line, 0.5 m per frame, 0.2 m to its right.
-Eigen::Isometry3d robot_at(const test::LandmarkWorld& w, int frame) {
-  const std::uint32_t n = std::uint32_t(frame / 2) % w.graph.nodes_per_experience;
-  Eigen::Isometry3d T = w.graph.T_world_node[n];
-  return T * Eigen::Translation3d(0.5 * (frame % 2), 0.2, 0);
-}
-
-Eigen::Isometry3d motion(const test::LandmarkWorld& w, int frame) {
-  return frame == 0 ? Eigen::Isometry3d::Identity() : robot_at(w, frame).inverse() * robot_at(w, frame - 1);
-}
 
 LocaliserConfig small_config(RankingPolicy policy) {
   LocaliserConfig c;
@@ -40,9 +33,6 @@ LocaliserConfig small_config(RankingPolicy policy) {
   return c;
 }
 
-double world_error_m(const test::LandmarkWorld& w, const LocaliserOutput& o, int frame) {
-  return ((w.graph.T_world_node[o.node] * o.T_node_robot).translation() - robot_at(w, frame).translation()).norm();
-}
 
 }  // namespace
 
