@@ -7,7 +7,7 @@
 #   cmake -S . -B build-aarch64 -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake
 #
 # Test programs (ctest, gtest discovery, and the host tools the tests start) run under QEMU user mode
-# (qemu-aarch64 from Debian's qemu-user or qemu-user-static), with the cross libc as its sysroot.
+# (qemu-aarch64 from Debian's qemu-user or qemu-user-static) with Debian's arm64 libc.
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR aarch64)
 
@@ -32,10 +32,12 @@ set(CMAKE_IGNORE_PATH /usr/lib/x86_64-linux-gnu /usr/include/x86_64-linux-gnu)
 # pkg-config (if anything asks it) reads the target's .pc files only.
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/${DUB4_CROSS_TRIPLE}/pkgconfig:/usr/share/pkgconfig)
 
-# The emulator. QEMU_LD_PREFIX-style sysroot: -L makes qemu load the aarch64 dynamic loader and libc
-# from the cross sysroot; the multiarch libraries (/usr/lib/aarch64-linux-gnu) are found through the
-# loader's default path, as on a Debian arm64 machine.
+# The emulator. No -L sysroot: the aarch64 dynamic loader and libc are Debian's libc6:arm64 (every
+# :arm64 library above depends on it), at /lib/ld-linux-aarch64.so.1 and /lib/aarch64-linux-gnu,
+# where QEMU finds them as an arm64 machine would. (With -L /usr/aarch64-linux-gnu QEMU would take
+# the cross package's loader but the multiarch libc: two glibc builds in one process, whose shared
+# private state, e.g. the thread-stack cache, does not match; pthread_create then loops for ever.)
 find_program(DUB4_QEMU_AARCH64 NAMES qemu-aarch64 qemu-aarch64-static)
 if(DUB4_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR ${DUB4_QEMU_AARCH64} -L /usr/${DUB4_CROSS_TRIPLE})
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${DUB4_QEMU_AARCH64})
 endif()
