@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The second README command: builds dub4 and runs the test suite.
-# Exits with ctest's status.
+# Exits with ctest's status (and, where the aarch64 run is on, below, with its status if ctest passed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,5 +19,22 @@ if [[ $rc -eq 0 ]]; then
   echo "== test: all tests passed =="
 else
   echo "== test: FAILED (ctest exit status $rc) ==" >&2
+fi
+
+# The aarch64 (ECU) build and its tests under QEMU (scripts/cross-aarch64.sh --test, docs/ECU.md):
+# on in CI (CI=true), or with DUB4_CROSS_AARCH64=1; DUB4_CROSS_AARCH64=0 turns it off. It builds
+# into its own folder (build-aarch64), after the native suite, so its result never hides that one's.
+cross="${DUB4_CROSS_AARCH64:-}"
+if [[ -z "$cross" && "${CI:-}" == "true" ]]; then
+  cross=1
+fi
+if [[ "$cross" == "1" ]]; then
+  echo "== test: aarch64 cross build and QEMU tests (scripts/cross-aarch64.sh --test) =="
+  cross_rc=0
+  DUB4_BUILD_DIR="${DUB4_CROSS_BUILD_DIR:-build-aarch64}" ./scripts/cross-aarch64.sh --test || cross_rc=$?
+  if [[ $cross_rc -ne 0 ]]; then
+    echo "== test: FAILED (aarch64 under QEMU: exit status $cross_rc) ==" >&2
+    [[ $rc -ne 0 ]] || rc=$cross_rc
+  fi
 fi
 exit "$rc"
