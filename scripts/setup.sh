@@ -26,9 +26,11 @@ if [[ $# -gt 0 ]]; then
 fi
 
 is_installed() {
+  # One status line per installed architecture: with arm64 multiarch (scripts/cross-aarch64.sh)
+  # libfoo-dev may be installed as both libfoo-dev:amd64 and libfoo-dev:arm64.
   local status
-  status="$(dpkg-query -W -f='${Status}' "$1" 2>/dev/null || true)"
-  [[ "$status" == "install ok installed" ]]
+  status="$(dpkg-query -W -f='${Status}\n' "$1" 2>/dev/null || true)"
+  grep -qx "install ok installed" <<<"$status"
 }
 
 missing_packages() {
