@@ -14,6 +14,9 @@ template <class... F>
 struct Overloaded : F... {
   using F::operator()...;
 };
+// C++20 deduces aggregates' template arguments without it; clang 14 does not implement that yet.
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
 
 // The one-time probe only supplies field addresses for their types; nothing is ever written to it.
 FieldRef probe_field(const Param& p) {
