@@ -18,6 +18,7 @@ PACKAGES=(
   libjpeg-dev  # host tools only: dub4-place reads JPEG image folders
   chromium  # only for test_eval_report: renders the HTML evaluation report headless
   nodejs    # only for the CAN tests: npm's candied decodes our candump logs with our DBC
+  munge slurmctld slurmd slurm-client  # only for the fleet test: a single-node Slurm (scripts/slurm-local.sh)
 )
 check_npm=1
 if [[ $# -gt 0 ]]; then
