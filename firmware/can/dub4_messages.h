@@ -54,6 +54,11 @@ struct StatusMessage {
   double open_loop_distance_m = NAN;          // travelled on VO alone since the last map fix
   double pose_age_s = NAN;                    // now minus the capture time of the last pose sent
   int deadline_misses = kCountNotAvailable;   // since start; saturates at 254
+  // Carried by DUB4_StatusExt (encode_status_ext), sent with every DUB4_Status:
+  bool bad_frame = false;                     // a camera frame was unreadable and skipped since the last heartbeat
+  int bad_frames = kCountNotAvailable;        // skipped since start; saturates at 65534
+  int consecutive_bad_frames = kCountNotAvailable;  // the current run of them (0: the last frame was read); saturates at 254
+  int map_record_faults = kCountNotAvailable; // map node records that failed their checks since start; saturates at 65534
 };
 
 // Encoders fill classic 8-byte frames (id, len, data; timestamp_us 0) and protect them with the
@@ -62,6 +67,8 @@ bool encode_pose(const PoseMessage& pose, std::uint8_t counter, CanFrame out[], 
 bool encode_velocity(const VelocityMessage& v, std::uint8_t counter, CanFrame& out);
 bool encode_accuracy(const AccuracyMessage& a, std::uint8_t counter, CanFrame& out);
 bool encode_status(const StatusMessage& s, std::uint8_t counter, CanFrame& out);
+// DUB4_StatusExt: the fields of `s` DUB4_Status has no room for; sent after it with the same counter.
+bool encode_status_ext(const StatusMessage& s, std::uint8_t counter, CanFrame& out);
 
 enum class DecodeResult : std::uint8_t {
   ok,
@@ -78,6 +85,8 @@ const char* to_string(DecodeResult r);
 DecodeResult decode_velocity(const CanFrame& frame, VelocityMessage& out, std::uint8_t& counter);
 DecodeResult decode_accuracy(const CanFrame& frame, AccuracyMessage& out, std::uint8_t& counter);
 DecodeResult decode_status(const CanFrame& frame, StatusMessage& out, std::uint8_t& counter);
+// Sets only the DUB4_StatusExt fields of `out` (bad_frame, bad_frames, consecutive_bad_frames, map_record_faults).
+DecodeResult decode_status_ext(const CanFrame& frame, StatusMessage& out, std::uint8_t& counter);
 // The kPoseFrames frames of one pose, in any order.
 DecodeResult decode_pose(const CanFrame frames[], int n, PoseMessage& out, std::uint8_t& counter);
 

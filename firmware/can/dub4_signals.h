@@ -16,13 +16,14 @@ struct MessageSpec {
 
 namespace msg {
 inline constexpr MessageSpec status{"DUB4_Status", 0x300, 0xD300};
+inline constexpr MessageSpec status_ext{"DUB4_StatusExt", 0x301, 0xD301};  // sent with every DUB4_Status
 inline constexpr MessageSpec pose_xy{"DUB4_PoseXY", 0x310, 0xD310};
 inline constexpr MessageSpec pose_z_yaw{"DUB4_PoseZYaw", 0x311, 0xD311};
 inline constexpr MessageSpec pose_roll_pitch{"DUB4_PoseRollPitch", 0x312, 0xD312};
 inline constexpr MessageSpec pose_node{"DUB4_PoseNode", 0x313, 0xD313};
 inline constexpr MessageSpec velocity{"DUB4_Velocity", 0x320, 0xD320};
 inline constexpr MessageSpec accuracy{"DUB4_Accuracy", 0x330, 0xD330};
-inline constexpr MessageSpec all[] = {status, pose_xy, pose_z_yaw, pose_roll_pitch, pose_node, velocity, accuracy};
+inline constexpr MessageSpec all[] = {status, status_ext, pose_xy, pose_z_yaw, pose_roll_pitch, pose_node, velocity, accuracy};
 }  // namespace msg
 
 constexpr int kFrameLen = 8;
@@ -55,6 +56,12 @@ inline constexpr SignalSpec inliers{"InlierCount", 24, 10, false, 1, 0, R::satur
 inline constexpr SignalSpec open_loop{"OpenLoopDistance", 34, 12, false, 0.1, 0, R::saturate, "m"};
 inline constexpr SignalSpec pose_age{"PoseAge", 46, 10, false, 0.002, 0, R::saturate, "s"};
 inline constexpr SignalSpec deadline_misses{"DeadlineMisses", 56, 8, false, 1, 0, R::saturate, ""};
+// Status extension (DUB4_Status has no free bit): camera frames the pod could not read and skipped,
+// node records of the map that failed their checks. Bits 13..15 and 56..63 are reserved, sent as 0.
+inline constexpr int kBadFrameBit = 12;
+inline constexpr SignalSpec bad_frames{"BadFrames", 16, 16, false, 1, 0, R::saturate, ""};
+inline constexpr SignalSpec consecutive_bad_frames{"ConsecutiveBadFrames", 32, 8, false, 1, 0, R::saturate, ""};
+inline constexpr SignalSpec map_record_faults{"MapRecordFaults", 40, 16, false, 1, 0, R::saturate, ""};
 }  // namespace sig
 
 }  // namespace dub4::can

@@ -1,4 +1,5 @@
-// Status / heartbeat: one frame, sent at 10 Hz or more whether or not camera frames arrive.
+// Status / heartbeat: DUB4_Status and its extension DUB4_StatusExt, sent together at 10 Hz or more
+// whether or not camera frames arrive.
 #include "firmware/can/dub4_messages.h"
 #include "firmware/can/frame_helpers.h"
 
@@ -41,6 +42,24 @@ DecodeResult decode_status(const CanFrame& f, StatusMessage& out, std::uint8_t& 
   out.open_loop_distance_m = get_physical(f.data, sig::open_loop);
   out.pose_age_s = get_physical(f.data, sig::pose_age);
   out.deadline_misses = nan_or_count(get_physical(f.data, sig::deadline_misses));
+  return DecodeResult::ok;
+}
+
+bool encode_status_ext(const StatusMessage& s, std::uint8_t counter, CanFrame& out) {
+  out = blank_frame(msg::status_ext);
+  put_bits(out.data, sig::kBadFrameBit, 1, s.bad_frame);
+  put_physical(out.data, sig::bad_frames, count_or_nan(s.bad_frames));
+  put_physical(out.data, sig::consecutive_bad_frames, count_or_nan(s.consecutive_bad_frames));
+  put_physical(out.data, sig::map_record_faults, count_or_nan(s.map_record_faults));
+  return e2e_protect(out, msg::status_ext.data_id, counter);
+}
+
+DecodeResult decode_status_ext(const CanFrame& f, StatusMessage& out, std::uint8_t& counter) {
+  if (const DecodeResult r = check_frame(f, msg::status_ext, counter); r != DecodeResult::ok) return r;
+  out.bad_frame = get_bits(f.data, sig::kBadFrameBit, 1) != 0;
+  out.bad_frames = nan_or_count(get_physical(f.data, sig::bad_frames));
+  out.consecutive_bad_frames = nan_or_count(get_physical(f.data, sig::consecutive_bad_frames));
+  out.map_record_faults = nan_or_count(get_physical(f.data, sig::map_record_faults));
   return DecodeResult::ok;
 }
 

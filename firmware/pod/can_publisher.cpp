@@ -76,11 +76,13 @@ void CanPublisher::flush() {
 }
 
 void CanPublisher::publish_status(const can::StatusMessage& s) {
-  hal::CanFrame f;
+  hal::CanFrame f[2];
   std::lock_guard<std::mutex> lock(mutex_);
-  can::encode_status(s, status_counter_, f);
+  can::encode_status(s, status_counter_, f[0]);
+  can::encode_status_ext(s, status_counter_, f[1]);  // the heartbeat's second frame, same counter
   status_counter_ = can::next_counter(status_counter_);
-  send(f);
+  send(f[0]);
+  send(f[1]);
   flush();
 }
 

@@ -208,6 +208,16 @@ TEST(DbcCandied, IndependentDecoderAgreesWithOurEncoder) {
                {&sig::pose_age, s.pose_age_s},
                {&sig::deadline_misses, count_value(s.deadline_misses)}});
     ex.add_flags(ex.frames.back(), s);
+    s.bad_frame = i % 3 == 1;
+    s.bad_frames = i == 6 ? kCountNotAvailable : i * 5003;
+    s.consecutive_bad_frames = i == 6 ? kCountNotAvailable : i * 19;
+    s.map_record_faults = i == 6 ? kCountNotAvailable : i * 4999;
+    ASSERT_TRUE(encode_status_ext(s, counter, f));
+    send(f);
+    ex.add(f, {{&sig::bad_frames, count_value(s.bad_frames)},
+               {&sig::consecutive_bad_frames, count_value(s.consecutive_bad_frames)},
+               {&sig::map_record_faults, count_value(s.map_record_faults)}});
+    ex.frames.back().signals["BadFrame"] = Expectations::raw(s.bad_frame);
     counter = next_counter(counter);
   }
   ASSERT_EQ(writer.close(), hal::CanError::ok) << writer.last_error();

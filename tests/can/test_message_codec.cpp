@@ -239,6 +239,55 @@ TEST(StatusCodec, NotAvailableAndSaturation) {
   EXPECT_EQ(q.faults, kAllFaults);
 }
 
+// DUB4_StatusExt (issue 14): the bad-frame flag and counters, with the status message's counter.
+TEST(StatusCodec, TheExtensionCarriesBadFramesAndMapRecordFaults) {
+  for (int i = 0; i < 40; ++i) {
+    StatusMessage s;
+    s.bad_frame = i % 2;
+    s.bad_frames = i * 1601;
+    s.consecutive_bad_frames = i * 6;
+    s.map_record_faults = i * 977;
+    CanFrame f;
+    ASSERT_TRUE(encode_status_ext(s, std::uint8_t(i % 15), f));
+    EXPECT_EQ(f.id, 0x301u);
+    EXPECT_EQ(f.data[1] >> 5, 0) << "bits 13..15 are reserved";
+    EXPECT_EQ(f.data[7], 0) << "bits 56..63 are reserved";
+    StatusMessage q;
+    std::uint8_t c = 0xFF;
+    ASSERT_EQ(decode_status_ext(f, q, c), DecodeResult::ok);
+    EXPECT_EQ(c, i % 15);
+    EXPECT_EQ(q.bad_frame, s.bad_frame);
+    EXPECT_EQ(q.bad_frames, s.bad_frames);
+    EXPECT_EQ(q.consecutive_bad_frames, s.consecutive_bad_frames);
+    EXPECT_EQ(q.map_record_faults, s.map_record_faults);
+    EXPECT_EQ(q.state, PodState::not_available) << "the extension sets only its own fields";
+    EXPECT_EQ(decode_status(f, q, c), DecodeResult::wrong_id);
+  }
+  StatusMessage na;  // counts not available: all ones
+  CanFrame f;
+  ASSERT_TRUE(encode_status_ext(na, 0, f));
+  StatusMessage q;
+  q.bad_frames = q.consecutive_bad_frames = q.map_record_faults = 7;
+  std::uint8_t c;
+  ASSERT_EQ(decode_status_ext(f, q, c), DecodeResult::ok);
+  EXPECT_FALSE(q.bad_frame);
+  EXPECT_EQ(q.bad_frames, kCountNotAvailable);
+  EXPECT_EQ(q.consecutive_bad_frames, kCountNotAvailable);
+  EXPECT_EQ(q.map_record_faults, kCountNotAvailable);
+  StatusMessage big;
+  big.bad_frames = 1 << 20, big.consecutive_bad_frames = 1000, big.map_record_faults = 1 << 20;
+  ASSERT_TRUE(encode_status_ext(big, 0, f));
+  ASSERT_EQ(decode_status_ext(f, q, c), DecodeResult::ok);
+  EXPECT_EQ(q.bad_frames, 65534);
+  EXPECT_EQ(q.consecutive_bad_frames, 254);
+  EXPECT_EQ(q.map_record_faults, 65534);
+  CanFrame status;
+  ASSERT_TRUE(encode_status(big, 0, status));
+  EXPECT_EQ(decode_status_ext(status, q, c), DecodeResult::wrong_id);
+  status.id = 0x301;  // a status frame relabelled: the data id inside the CRC differs
+  EXPECT_EQ(decode_status_ext(status, q, c), DecodeResult::crc_mismatch);
+}
+
 TEST(Decoders, RefuseOtherIdsLengthsAndCorruption) {
   StatusMessage s;
   s.state = PodState::lost;
