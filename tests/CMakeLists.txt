@@ -35,7 +35,8 @@ foreach(tool dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4-place dub4)
   dub4_tool_path(${var}_PATH ${tool})  # DUB4_SIM_PATH, ..., DUB4_PATH (the pod)
 endforeach()
 
-dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp core/test_lossless_codec.cpp)
+dub4_test(test_core core/test_illumination_invariant.cpp core/test_stereo_calib.cpp core/test_lossless_codec.cpp
+          core/test_yaml_text.cpp)
 target_link_libraries(test_core PRIVATE dub4_core)
 
 dub4_test(test_hal hal/test_stereo_log.cpp hal/test_log_writer.cpp hal/test_kitti_import.cpp hal/test_compressed_log.cpp)
