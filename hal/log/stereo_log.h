@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/camera/rectification.h"
@@ -142,12 +143,19 @@ Status read_log_calib(const std::string& path, LogCalib& out);
 Status write_raw_calib(const std::string& path, const RawStereoRig& rig,
                        const std::array<double, 3>& channel_wavelength_nm, double invariance_alpha);
 
-// calib.yml and meta.yml alone (OpenCV FileStorage YAML). For a raw_stereo calib.yml, read_calib gives
-// the rectified calibration (so StereoLogReader opens raw logs), but the frames are still raw: read
-// them through RectifyingSource, or check read_log_calib(...).raw.
+// calib.yml and meta.yml alone (OpenCV FileStorage YAML, read by core/common/yaml_text.h's reader,
+// the file at most yaml::Limits{}.max_bytes). For a raw_stereo calib.yml, read_calib gives the
+// rectified calibration (so StereoLogReader opens raw logs), but the frames are still raw: read them
+// through RectifyingSource, or check read_log_calib(...).raw.
 Status read_calib(const std::string& path, StereoCalib& out);
 Status write_calib(const std::string& path, const StereoCalib& calib);
 Status read_meta(const std::string& path, LogMeta& out);
 Status write_meta(const std::string& path, const LogMeta& meta);
+
+// The same from memory: what read_log_calib and read_meta do after reading the file. `name` (the
+// file's path) starts every error message. Never throw, hang or crash on any text; these names are
+// the fuzz targets' entry points (issue 14), keep them stable.
+Status parse_calibration_text(std::string_view text, const std::string& name, LogCalib& out);
+Status parse_meta_text(std::string_view text, const std::string& name, LogMeta& out);
 
 }  // namespace dub4::hal

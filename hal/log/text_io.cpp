@@ -24,6 +24,34 @@ Status sync_path(const std::string& path) {
   return Status::success();
 }
 
+Status read_text_file(const std::string& path, std::size_t max_bytes, std::string& out) {
+  out.clear();
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    if (errno == ENOENT) return Status::error("%s: missing", path.c_str());
+    return Status::error("%s: cannot open: %s", path.c_str(), std::strerror(errno));
+  }
+  char buf[8192];
+  std::size_t n = 0;
+  bool too_large = false;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
+    if (out.size() + n > max_bytes) {
+      too_large = true;
+      break;
+    }
+    out.append(buf, n);
+  }
+  const bool failed = !too_large && std::ferror(f);
+  const int read_errno = errno;
+  std::fclose(f);
+  if (too_large) {
+    out.clear();
+    return Status::error("%s: larger than %zu bytes", path.c_str(), max_bytes);
+  }
+  if (failed) return Status::error("%s: cannot read: %s", path.c_str(), std::strerror(read_errno));
+  return Status::success();
+}
+
 bool parse_numbers(const std::string& text, double* out, int n) {
   const char* p = text.data();
   const char* end = p + text.size();

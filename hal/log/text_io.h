@@ -32,6 +32,11 @@ Status write_file(const std::string& path, const void* data, std::size_t size);
 // Flushes a file or directory to disk (fsync), so a rename after it is durable.
 Status sync_path(const std::string& path);
 
+// Reads a whole file into out, refusing one larger than max_bytes (checked while reading, so a FIFO
+// or a file that grows cannot exceed it). Errors: "PATH: missing", "PATH: cannot read: ...",
+// "PATH: larger than N bytes".
+Status read_text_file(const std::string& path, std::size_t max_bytes, std::string& out);
+
 // Parses exactly n finite numbers separated by whitespace; anything else on the line fails.
 bool parse_numbers(const std::string& text, double* out, int n);
 

@@ -1,6 +1,7 @@
 // The stereo log on disk: round trips, atomic commit, and that every bad input names its file.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
@@ -114,6 +115,69 @@ TEST(StereoLog, MalformedYamlIsAnErrorNotAnException) {
   EXPECT_TRUE(fails_with(open_log(dir), {"calib.yml"}));
   write_text(dir + "/calib.yml", "%YAML:1.0\n---\nimage_width: 24\n");
   EXPECT_TRUE(fails_with(open_log(dir), {"calib.yml", "image_height"}));
+}
+
+// Issue 14: inputs that made OpenCV's YAML reader throw std::length_error (16 bytes, SIGABRT), loop
+// for ever (52 bytes) or overflow the stack (40 000 levels), as calib.yml and as meta.yml: each is
+// an error naming the file and the line, at once.
+TEST(StereoLog, Issue14YamlThatHungOrCrashedTheReaderIsRefused) {
+  TempDir tmp;
+  const std::string dir = tmp.path("log");
+  write_test_log(dir, 1, 3, false);
+  const std::string good_calib = read_text(dir + "/calib.yml"), good_meta = read_text(dir + "/meta.yml");
+  const std::string cases[] = {
+      "%YAML:1.\n a:d\n :",                                        // std::length_error
+      "%YAML:1.0\n a:d\n :",                                       // the same with a valid header
+      "%YAML:1.\n!!binary ., 15., 20., 25., 30., 35., 40. ]\n",    // the endless loop
+      "%YAML:1.0\n!!binary ., 15., 20., 25., 30., 35., 40. ]\n",
+      "%YAML:1.0\n---\na: " + std::string(40000, '[') + "\n",    // the stack overflow
+      std::string("%YAML:1.0\n---\nimage_width: 24\0\n", 32),
+  };
+  const auto start = std::chrono::steady_clock::now();
+  for (const char* file : {"/calib.yml", "/meta.yml"}) {
+    for (const std::string& text : cases) {
+      write_text(dir + file, text);
+      const Status s = open_log(dir);
+      EXPECT_TRUE(fails_with(s, {file + 1})) << text.substr(0, 60);
+      EXPECT_TRUE(std::string(s.message).find("line ") != std::string::npos ||
+                  std::string(s.message).find("not a YAML map") != std::string::npos)
+          << s.message;
+    }
+    write_text(dir + "/calib.yml", good_calib);
+    write_text(dir + "/meta.yml", good_meta);
+    ASSERT_TRUE(open_log(dir).ok);
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  // From memory, as the fuzz targets call them.
+  hal::LogCalib calib;
+  hal::LogMeta meta;
+  EXPECT_FALSE(hal::parse_calibration_text(cases[0], "mem", calib).ok);
+  EXPECT_TRUE(hal::parse_calibration_text(good_calib, "mem", calib).ok);
+  EXPECT_TRUE(hal::parse_meta_text(good_meta, "mem", meta).ok);
+  EXPECT_TRUE(fails_with(hal::parse_meta_text(cases[4], "mem", meta), {"mem: malformed YAML", "nested deeper"}));
+  // An oversized file is refused before it is parsed.
+  write_text(dir + "/calib.yml", good_calib + std::string(std::size_t(5) << 20, '#'));
+  EXPECT_TRUE(fails_with(open_log(dir), {"calib.yml", "larger than"}));
+}
+
+// Free text the writer quotes or escapes (':', '#', quotes, backslashes, tabs) reads back as written.
+TEST(StereoLog, MetaTextRoundTripsThroughTheWriter) {
+  TempDir tmp;
+  const std::string dir = tmp.path("log");
+  hal::LogMeta meta = test_meta();
+  meta.source = "dub4-import kitti /data/a: b #1 \\x";
+  meta.route = "r\t'q' [x] {y} - z";
+  meta.condition = "caf\xc3\xa9";
+  hal::StereoLogWriter writer;
+  ASSERT_TRUE(writer.open(dir, test_calib(), meta).ok);
+  ASSERT_TRUE(write_test_frames(writer, 1, 1, false).ok);
+  ASSERT_TRUE(writer.commit().ok);
+  hal::LogMeta back;
+  const Status s = hal::read_meta(dir + "/meta.yml", back);
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_EQ(back.source, meta.source);
+  EXPECT_EQ(back.route, meta.route);
+  EXPECT_EQ(back.condition, meta.condition);
 }
 
 TEST(StereoLog, BadCalibValuesAreErrors) {

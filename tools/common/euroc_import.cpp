@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <opencv2/core.hpp>
 #include <vector>
 
 #include "core/camera/rectification.h"
+#include "core/common/yaml_text.h"
 #include "hal/log/stereo_log.h"
 #include "hal/log/text_io.h"
 #include "tools/common/png_io.h"
@@ -37,23 +37,32 @@ struct GroundTruthSample {
 };
 using GroundTruth = std::vector<GroundTruthSample, Eigen::aligned_allocator<GroundTruthSample>>;
 
-bool read_numbers(const cv::FileNode& node, std::size_t n, double* out) {
-  if (!node.isSeq() || node.size() != n) return false;
+// sensor.yaml is read with the YAML subset reader (core/common/yaml_text.h), which is robust against
+// untrusted text (issue 14: OpenCV's FileStorage reader could hang or crash on crafted files).
+bool read_numbers(const yaml::Document& doc, const yaml::Node* node, std::size_t n, double* out) {
+  if (!node || node->kind != yaml::Kind::seq || node->size != n) return false;
   std::size_t i = 0;
-  for (const cv::FileNode& item : node) {
-    if (!item.isInt() && !item.isReal()) return false;
-    out[i] = item.real();
-    if (!std::isfinite(out[i++])) return false;
+  for (const yaml::Node* item = doc.first(*node); item; item = doc.next(*item)) {
+    if (!yaml::as_number(*item, out[i]) || !std::isfinite(out[i])) return false;
+    ++i;
   }
   return true;
 }
 
+bool read_int(const yaml::Node* node, long long& out) { return node && yaml::as_integer(*node, out); }
+
+bool is_string(const yaml::Node* node, std::string_view value) {
+  return node && node->kind == yaml::Kind::scalar && node->text == value;
+}
+
 // EuRoC writes T_BS as a plain map {cols: 4, rows: 4, data: [16 numbers]}, not an opencv-matrix, so
 // it is read by hand (which also accepts an opencv-matrix: the same keys plus dt).
-const char* read_T_BS(const cv::FileNode& node, Eigen::Isometry3d& out) {
+const char* read_T_BS(const yaml::Document& doc, const yaml::Node* node, Eigen::Isometry3d& out) {
   double data[16];
-  if (!node.isMap() || !node["rows"].isInt() || !node["cols"].isInt() || int(node["rows"]) != 4 ||
-      int(node["cols"]) != 4 || !read_numbers(node["data"], 16, data))
+  long long rows = 0, cols = 0;
+  if (!node || node->kind != yaml::Kind::map || !read_int(doc.find(*node, "rows"), rows) ||
+      !read_int(doc.find(*node, "cols"), cols) || rows != 4 || cols != 4 ||
+      !read_numbers(doc, doc.find(*node, "data"), 16, data))
     return "T_BS must be {rows: 4, cols: 4, data: [16 numbers]}";
   const Eigen::Matrix4d T = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(data);
   if (T.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) return "T_BS bottom row must be 0 0 0 1";
@@ -67,32 +76,37 @@ const char* read_T_BS(const cv::FileNode& node, Eigen::Isometry3d& out) {
   return nullptr;
 }
 
-const char* parse_sensor_yaml(const cv::FileStorage& fs, EurocCamera& cam) {
-  if (const char* problem = read_T_BS(fs["T_BS"], cam.T_BS)) return problem;
+const char* parse_sensor_yaml(const yaml::Document& doc, EurocCamera& cam) {
+  const yaml::Node& root = doc.root();
+  if (root.kind != yaml::Kind::map) return "not a YAML map";
+  if (const char* problem = read_T_BS(doc, doc.find(root, "T_BS"), cam.T_BS)) return problem;
   double resolution[2], k[4], d[4];
-  if (!read_numbers(fs["resolution"], 2, resolution)) return "resolution must be [width, height]";
+  if (!read_numbers(doc, doc.find(root, "resolution"), 2, resolution)) return "resolution must be [width, height]";
+  if (!(resolution[0] >= 1 && resolution[0] <= 65535 && resolution[1] >= 1 && resolution[1] <= 65535))
+    return "resolution must be [width, height] in [1, 65535]";
   cam.width = int(resolution[0]);
   cam.height = int(resolution[1]);
   if (cam.width != resolution[0] || cam.height != resolution[1]) return "resolution must be integers";
-  if (!fs["camera_model"].empty() && !(fs["camera_model"].isString() && fs["camera_model"].string() == "pinhole"))
-    return "camera_model must be pinhole";
-  if (!fs["distortion_model"].isString() || fs["distortion_model"].string() != "radial-tangential")
+  const yaml::Node* model = doc.find(root, "camera_model");
+  if (model && !is_string(model, "pinhole")) return "camera_model must be pinhole";
+  if (!is_string(doc.find(root, "distortion_model"), "radial-tangential"))
     return "distortion_model must be radial-tangential (the only model dub4 rectifies)";
-  if (!read_numbers(fs["intrinsics"], 4, k)) return "intrinsics must be [fu, fv, cu, cv]";
-  if (!read_numbers(fs["distortion_coefficients"], 4, d)) return "distortion_coefficients must be [k1, k2, p1, p2]";
+  if (!read_numbers(doc, doc.find(root, "intrinsics"), 4, k)) return "intrinsics must be [fu, fv, cu, cv]";
+  if (!read_numbers(doc, doc.find(root, "distortion_coefficients"), 4, d))
+    return "distortion_coefficients must be [k1, k2, p1, p2]";
   cam.intrinsics = {k[0], k[1], k[2], k[3], d[0], d[1], d[2], d[3]};
   return nullptr;
 }
 
 Status read_sensor_yaml(const std::string& path, EurocCamera& cam) {
   if (!fs::is_regular_file(path)) return Status::error("%s: missing", path.c_str());
-  try {  // FileStorage reports malformed YAML by throwing
-    cv::FileStorage file(path, cv::FileStorage::READ);
-    if (!file.isOpened()) return Status::error("%s: cannot open", path.c_str());
-    if (const char* problem = parse_sensor_yaml(file, cam)) return Status::error("%s: %s", path.c_str(), problem);
-  } catch (const cv::Exception& e) {
-    return Status::error("%s: YAML error: %s", path.c_str(), e.err.c_str());
-  }
+  std::string text;
+  Status s = hal::read_text_file(path, yaml::Limits{}.max_bytes, text);
+  if (!s) return s;
+  yaml::Document doc;
+  std::string error;
+  if (!yaml::parse(text, doc, error)) return Status::error("%s: malformed YAML: %s", path.c_str(), error.c_str());
+  if (const char* problem = parse_sensor_yaml(doc, cam)) return Status::error("%s: %s", path.c_str(), problem);
   return Status::success();
 }
 
