@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "core/common/crc32.h"
+#include "mapstore/map_bundle.h"
 
 namespace dub4::mapstore {
 
@@ -157,6 +158,23 @@ Result BundleWriter::finish(const std::vector<std::uint32_t>& offsets, const std
     return fail("close failed");
   }
   f_ = nullptr;
+  // Before it takes the name, the bundle is opened as the pod opens it (MapBundle::open: header,
+  // section checksums, every edge finite and rigid, the place-recognition section) and every record is
+  // read back (verify_records, as dub4-map verify does): an export never replaces a working bundle
+  // with one that fails its own verify.
+  {
+    const BundleCapacity cap{1, std::max<std::uint32_t>(header_.max_node_landmarks, 1), 16, 1,
+                             std::max<std::uint32_t>(header_.max_node_patches, 1)};
+    MapBundle check(cap);
+    BundleStatus s = check.open(partial_.c_str(), header_.calib_hash);
+    if (s) s = check.verify_records();
+    check.close();
+    if (!s) {
+      std::remove(partial_.c_str());
+      return Result::error(path_ + ": the bundle written fails its verify (" + bundle_error_name(s.error) + ": " +
+                           s.message + "); " + path_ + " left as it was");
+    }
+  }
   if (std::rename(partial_.c_str(), path_.c_str()) != 0) {
     const std::string msg = path_ + ": cannot rename into place: " + std::strerror(errno);
     std::remove(partial_.c_str());

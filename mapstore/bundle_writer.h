@@ -2,7 +2,8 @@
 // Writes a pod map bundle (bundle_format.h) as a stream, so a map far larger than memory can be
 // exported: nodes one by one in index order, then the graph, path memory and the place-recognition
 // section. The file appears under
-// its name only when finish() succeeded (written as NAME.partial, fsync'd, renamed): a failed export
+// its name only when finish() succeeded (written as NAME.partial, fsync'd, opened and verified as
+// the pod and dub4-map verify would, renamed): a failed export, or a bundle that fails its own verify,
 // never replaces a bundle the pod could still use.
 #include <cstdint>
 #include <cstdio>

@@ -80,7 +80,8 @@ dub4_test(test_graph graph/test_graph_search.cpp)
 target_link_libraries(test_graph PRIVATE dub4_core)
 target_include_directories(test_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 
-dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp mapstore/test_vocabulary_file.cpp)
+dub4_test(test_mapstore mapstore/test_map_db.cpp mapstore/test_map_bundle.cpp mapstore/test_vocabulary_file.cpp
+          mapstore/test_map_db_hardening.cpp)
 target_link_libraries(test_mapstore PRIVATE dub4_mapstore SQLite::SQLite3)
 target_include_directories(test_mapstore PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
 

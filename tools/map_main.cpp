@@ -2,8 +2,9 @@
 //   build LOG... --map host.db   run VO over each log and append it as an experience: one node per
 //                                metre (VO's node decision), odometry edges with VO transforms and
 //                                covariances, the node's landmarks; each experience in one transaction
-//   info host.db [--json]        experiences, nodes, edges, landmarks
-//   verify host.db               schema, foreign keys, landmark checksums; non-zero exit on a fault
+//   info host.db [--json]        experiences, nodes, edges, landmarks (opens the map read-only)
+//   verify host.db               schema, foreign keys, edge and landmark checksums, edge values; opens
+//                                the map read-only (never modifies it); non-zero exit on a fault
 //   merge JOURNAL --map host.db  bring a pod journal's experiences and path memory into the map
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
 //   vocab --out FILE MAP.db...   train the place-recognition vocabulary and Chow-Liu tree on the maps'
@@ -43,6 +44,8 @@ struct Options {
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
   dub4::host::VocabTrainConfig train;
   std::uint64_t max_descriptors = 0;
+  int min_nodes = dub4::host::BuildConfig{}.min_nodes;  // build: an experience too little tracked is refused
+  double min_tracked = dub4::host::BuildConfig{}.min_tracked_fraction;
 };
 
 cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, int max) {
@@ -72,7 +75,13 @@ cli::Command build_command(Options& o) {
                                      o.vocab = v;
                                      o.vocab_given = true;
                                      return true;
-                                   })},
+                                   }),
+                       cli::value("--min-nodes", "N",
+                                  "a log whose VO gives fewer nodes is refused: nothing of it written, non-zero exit",
+                                  o.min_nodes, 1, 1000000),
+                       cli::value("--min-tracked", "F",
+                                  "a log whose VO tracks less than this fraction of its frame pairs is refused the same way",
+                                  o.min_tracked, 0, 1)},
                       nullptr, 0, 0},
                      o, "[LOG...]", 0, -1);
 }
@@ -133,7 +142,7 @@ cli::Command merge_command(Options& o) {
 }
 
 int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kFeatureTypeCount],
-          const std::string& vocab, bool vocab_given) {
+          const std::string& vocab, bool vocab_given, int min_nodes, double min_tracked) {
   dub4::mapstore::MapDb db;
   if (auto r = db.open(map_path, true); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
@@ -151,14 +160,21 @@ int build(const std::vector<std::string>& logs, const std::string& map_path, con
   dub4::host::BuildConfig config;  // the pod's defaults (VoConfig{}, PointCueConfig{}), with --cues
   std::copy(cues, cues + dub4::kPointCueCount, config.cues.enabled);
   config.patches = cues[int(dub4::FeatureType::Patch)];
+  config.min_nodes = min_nodes;
+  config.min_tracked_fraction = min_tracked;
   for (const std::string& dir : logs) {
     dub4::host::BuildSummary sum;
     if (auto r = dub4::host::build_experience_with_progress(db, dir, &png, sum, config); !r) {
       std::fprintf(stderr, "dub4-map: %s (experience not written)\n", r.message.c_str());
       return 1;
     }
-    std::printf("%s: experience %lld, %d nodes, %d loop closures (%d match attempts, %d whole-map sweeps)\n",
-                dir.c_str(), (long long)sum.experience, sum.nodes, sum.closures, sum.match_attempts, sum.global_sweeps);
+    if (sum.vo_failures)
+      std::fprintf(stderr, "dub4-map: warning: %s: VO failed on %d of %d frame pairs (the experience is written: %d nodes)\n",
+                   dir.c_str(), sum.vo_failures, std::max(sum.frames - 1, 0), sum.nodes);
+    std::printf("%s: experience %lld, %d nodes, %d loop closures (%d match attempts, %d whole-map sweeps); VO failed on "
+                "%d of %d frame pairs\n",
+                dir.c_str(), (long long)sum.experience, sum.nodes, sum.closures, sum.match_attempts, sum.global_sweeps,
+                sum.vo_failures, std::max(sum.frames - 1, 0));
     if (config.patches) {
       const auto& p = sum.patches;
       std::printf("%s: %d patch detectors at %d places, in %.1f s (mining %.2f s CPU per place); seeds %d, stereo %d, "
@@ -181,8 +197,10 @@ bool is_bundle(const std::string& path) {
 int export_map(const std::string& map_path, const std::string& out) {
   dub4::mapstore::MapDb db;
   dub4::mapstore::ExportReport rep;
-  dub4::mapstore::Result r = db.open(map_path, false);
-  if (r) r = db.verify();
+  std::vector<std::string> notes;
+  dub4::mapstore::Result r = db.open_read_only(map_path);  // export never modifies the host map
+  if (r) r = db.verify(&notes);
+  for (const std::string& n : notes) std::fprintf(stderr, "dub4-map: %s: %s\n", map_path.c_str(), n.c_str());
   dub4::host::ProgressReporter progress("export " + out, "nodes");
   if (r) r = dub4::mapstore::export_bundle(db, out, rep, [&](std::uint32_t d, std::uint32_t t) { progress.update(long(d), long(t)); });
   progress.finish(r ? "" : "failed");
@@ -338,17 +356,18 @@ int info(const std::string& path, bool json) {
   dub4::mapstore::MapDb db;
   std::vector<dub4::mapstore::ExperienceInfo> exps;
   dub4::mapstore::GraphArrays g;
-  dub4::mapstore::Result r = db.open(path, false);
+  dub4::mapstore::Result r = db.open_read_only(path);  // info never modifies the file
   if (r) r = db.experiences(exps);
   if (r) r = db.load_graph(g);
+  std::size_t landmarks = 0;
+  std::vector<dub4::mapstore::StoredLandmark> lms;
+  for (std::size_t i = 0; r && i < g.node_ids.size(); ++i) {
+    r = db.landmarks(g.node_ids[i], lms);
+    landmarks += lms.size();
+  }
   if (!r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
-  }
-  std::size_t landmarks = 0;
-  for (std::int64_t id : g.node_ids) {
-    std::vector<dub4::mapstore::StoredLandmark> lms;
-    if (db.landmarks(id, lms)) landmarks += lms.size();
   }
   std::int64_t patch_detectors = 0;
   std::vector<std::int64_t> places;
@@ -451,7 +470,7 @@ int main(int argc, char** argv) {
   if (std::string error; !cli::parse(*c, argc - 2, argv + 2, error)) return usage_error(error, c);
   if (name == "build" && o.inputs.empty() && !o.vocab_given)
     return usage_error("dub4-map build: no log (without a log, name a --vocab to give the map)", c);
-  if (name == "build") return build(o.inputs, o.map, o.cues, o.vocab, o.vocab_given);
+  if (name == "build") return build(o.inputs, o.map, o.cues, o.vocab, o.vocab_given, o.min_nodes, o.min_tracked);
   if (name == "vocab") return vocab(o.inputs, o.out, o.train, o.max_descriptors);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);
@@ -459,13 +478,12 @@ int main(int argc, char** argv) {
   const std::string& path = o.inputs[0];  // verify
   if (is_bundle(path)) return bundle_info(path, false, true);
   if (is_vocabulary(path)) return vocabulary_info(path, false, true);
-  dub4::mapstore::MapDb db;
-  dub4::mapstore::Result r = db.open(path, false);
-  if (r) r = db.verify();
-  if (!r) {
+  std::vector<std::string> notes;
+  if (auto r = dub4::mapstore::verify_map_file(path, &notes); !r) {
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
+  for (const std::string& n : notes) std::printf("%s: note: %s\n", path.c_str(), n.c_str());
   std::printf("%s: ok\n", path.c_str());
   return 0;
 }

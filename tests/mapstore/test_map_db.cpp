@@ -192,7 +192,9 @@ TEST(MapDb, ASchemaOneMapIsMigratedAndItsExperiencesSayBriefGray) {
     sqlite3* raw = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
     ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; DROP TABLE patch_refs; DROP TABLE patch_banks; "
-                                "ALTER TABLE experiences DROP COLUMN cues; PRAGMA user_version = 1;", nullptr, nullptr, nullptr),
+                                "ALTER TABLE experiences DROP COLUMN cues; ALTER TABLE edges DROP COLUMN crc; "
+                                "PRAGMA user_version = 1;",
+                           nullptr, nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(raw);
   }
@@ -613,7 +615,8 @@ TEST(MapDb, ASchemaTwoMapIsMigratedWithoutPatches) {
   {  // back to what a version-2 build wrote: no patch tables, user_version 2
     sqlite3* raw = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; DROP TABLE patch_refs; DROP TABLE patch_banks; PRAGMA user_version = 2;",
+    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; DROP TABLE patch_refs; DROP TABLE patch_banks; ALTER TABLE edges DROP COLUMN crc; "
+                           "PRAGMA user_version = 2;",
                            nullptr, nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(raw);

@@ -7,8 +7,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <thread>
 
@@ -18,9 +21,11 @@
 
 #include <sqlite3.h>
 
+#include "hal/log/stereo_log.h"
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
 #include "mapstore/vocabulary_file.h"
+#include "tools/common/png_io.h"
 #include "tools/sim/render_log.h"
 
 namespace fs = std::filesystem;
@@ -320,4 +325,238 @@ TEST(MapTool, TrainsAVocabularyThatTheMapAndItsBundleCarry) {
       << out;
   fs::remove_all(log);
   for (const auto& p : {db, voc, again, bundle, plain, plain_bundle}) fs::remove(p);
+}
+
+// Issue 14, "the host map can lie to verify", through the tool: each case the probe found.
+namespace {
+
+std::string bytes_of(const std::string& p) { return read_file(p); }
+
+void sql(const std::string& path, const std::string& text) {
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+  char* err = nullptr;
+  EXPECT_EQ(sqlite3_exec(raw, text.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "") << " in " << text;
+  sqlite3_free(err);
+  sqlite3_close(raw);
+}
+
+// A small exportable map made with MapDb: one experience, n nodes 1 m apart.
+void small_map(const std::string& path, int n) {
+  dub4::mapstore::MapDb db;
+  ASSERT_TRUE(db.open(path, true).ok);
+  ASSERT_TRUE(db.set_meta("calib_hash", "1234abcd5678ef00").ok);
+  std::int64_t exp = 0, prev = 0;
+  ASSERT_TRUE(db.begin_experience("e1", "overcast", "test", exp).ok);
+  for (int i = 0; i < n; ++i) {
+    std::int64_t id = 0;
+    ASSERT_TRUE(db.add_node(exp, i, i * 0.1, id).ok);
+    std::vector<dub4::mapstore::StoredLandmark> lms(5);
+    for (int k = 0; k < 5; ++k) {
+      lms[std::size_t(k)].X = Eigen::Vector4f(float(k), float(i), 2.f, 1.f);
+      lms[std::size_t(k)].descriptor.brief.bits = {std::uint64_t(k + i), 1, 2, 3};
+    }
+    ASSERT_TRUE(db.put_landmarks(id, lms).ok);
+    if (i) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translation().x() = 1;
+      ASSERT_TRUE(db.add_edge(prev, id, dub4::EdgeKind::Odometry, T, Eigen::Matrix<double, 6, 6>::Identity() * 0.01).ok);
+    }
+    prev = id;
+  }
+  ASSERT_TRUE(db.commit_experience().ok);
+}
+
+bool exited(int rc) { return rc == 0 || rc == 1; }  // run_capture: -1 for a signal (a crash)
+
+}  // namespace
+
+// Found: an empty or 1-byte file verifies ok and is rewritten into an empty map; a foreign SQLite
+// file is switched to WAL; a database with none of dub4's tables verifies ok.
+TEST(MapToolHardening, VerifyInfoAndExportRefuseFilesThatAreNotMapsAndNeverModifyThem) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string empty = scratch("empty.db"), one = scratch("one.db"), foreign = scratch("foreign.db"),
+                    bare = scratch("bare.db"), out = scratch("out.dub4map");
+  std::ofstream(empty, std::ios::binary) << "";
+  std::ofstream(one, std::ios::binary) << "x";
+  sql(foreign, "CREATE TABLE people (name TEXT); INSERT INTO people VALUES ('someone');");
+  sql(bare, "PRAGMA user_version = 4;");  // a version, none of the tables
+  for (const std::string& f : {empty, one, foreign, bare}) {
+    const std::string before = bytes_of(f);
+    std::string text;
+    for (const char* cmd : {" verify ", " info "}) {
+      EXPECT_NE(run_capture(tool + cmd + f, text), 0) << cmd << f << ": " << text;
+      EXPECT_NE(text.find("not a dub4 map"), std::string::npos) << cmd << f << ": " << text;
+    }
+    EXPECT_NE(run_capture(tool + " export " + f + " --out " + out, text), 0) << text;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_EQ(bytes_of(f), before) << f << " was modified";
+    EXPECT_FALSE(fs::exists(f + "-wal")) << f;
+  }
+  EXPECT_EQ(bytes_of(foreign)[18], 1) << "the foreign file was switched to WAL";
+  for (const auto& f : {empty, one, foreign, bare}) fs::remove(f);
+}
+
+// Found: edge transforms with 1e300, NaN or non-rotation matrices pass verify and export, and export
+// then replaced a good bundle with one the pod refuses.
+TEST(MapToolHardening, BadEdgeValuesFailVerifyAndExportNeverReplacesAGoodBundle) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string db = scratch("edges.db"), bundle = scratch("edges.dub4map");
+  small_map(db, 6);
+  std::string text;
+  ASSERT_EQ(run_capture(tool + " export " + db + " --out " + bundle, text), 0) << text;
+  const std::string good = bytes_of(bundle);
+  const char* edits[][2] = {
+      {"1e300", "translation"}, {"nan", "not finite"}, {"2", "rotation is not orthonormal"}};
+  for (const auto& e : edits) {
+    fs::remove(db);
+    small_map(db, 6);
+    // The first edge's t_x (or R00) rewritten, its checksum recomputed: only the value checks can tell.
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT id, src, dst, kind, transform, covariance FROM edges ORDER BY id LIMIT 1", -1, &st, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    const std::int64_t id = sqlite3_column_int64(st, 0), src = sqlite3_column_int64(st, 1), dst = sqlite3_column_int64(st, 2);
+    const int kind = sqlite3_column_int(st, 3);
+    double tf[12], cv[36];
+    std::memcpy(tf, sqlite3_column_blob(st, 4), sizeof tf);
+    std::memcpy(cv, sqlite3_column_blob(st, 5), sizeof cv);
+    sqlite3_finalize(st);
+    if (std::string(e[0]) == "2") tf[0] = 2;
+    else tf[3] = std::strtod(e[0], nullptr);
+    ASSERT_EQ(sqlite3_prepare_v2(raw, "UPDATE edges SET transform = ?, crc = ? WHERE id = ?", -1, &st, nullptr), SQLITE_OK);
+    sqlite3_bind_blob(st, 1, tf, sizeof tf, SQLITE_TRANSIENT);
+    sqlite3_bind_int64(st, 2, std::int64_t(dub4::mapstore::edge_crc(src, dst, kind, tf, cv)));
+    sqlite3_bind_int64(st, 3, id);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);
+    sqlite3_finalize(st);
+    sqlite3_close(raw);
+    EXPECT_NE(run_capture(tool + " verify " + db, text), 0) << e[0] << ": " << text;
+    EXPECT_NE(text.find(e[1]), std::string::npos) << e[0] << ": " << text;
+    EXPECT_NE(run_capture(tool + " export " + db + " --out " + bundle, text), 0) << e[0] << ": " << text;
+    EXPECT_NE(text.find(e[1]), std::string::npos) << e[0] << ": " << text;
+    EXPECT_EQ(bytes_of(bundle), good) << e[0] << ": the good bundle was replaced";
+    EXPECT_EQ(run(tool + " verify " + bundle), 0);
+  }
+  fs::remove(db);
+  fs::remove(bundle);
+}
+
+// Found: NULL text columns crash info, export, build and merge (strlen of NULL).
+TEST(MapToolHardening, NullTextColumnsDoNotCrashInfoOrExport) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string db = scratch("nulls.db"), bundle = scratch("nulls.dub4map");
+  small_map(db, 4);
+  // NULLs written while the columns were nullable, then the schema text put back as it was.
+  sql(db,
+      "CREATE TABLE saved AS SELECT name, sql FROM sqlite_master WHERE name IN ('experiences', 'map_meta');"
+      "PRAGMA writable_schema = ON;"
+      "UPDATE sqlite_master SET sql = replace(sql, 'NOT NULL', '') WHERE name IN ('experiences', 'map_meta');");
+  sql(db, "UPDATE experiences SET uuid = NULL, conditions = NULL, source = NULL, cues = NULL;"
+          "UPDATE map_meta SET value = NULL WHERE key = 'revision';");
+  sql(db,
+      "PRAGMA writable_schema = ON;"
+      "UPDATE sqlite_master SET sql = (SELECT sql FROM saved WHERE saved.name = sqlite_master.name) "
+      "WHERE name IN ('experiences', 'map_meta');");
+  sql(db, "DROP TABLE saved;");
+  std::string text;
+  int rc = run_capture(tool + " info " + db, text);
+  EXPECT_TRUE(exited(rc)) << "info crashed: " << text;
+  EXPECT_NE(rc, 0) << text;
+  EXPECT_NE(text.find("no uuid"), std::string::npos) << text;
+  rc = run_capture(tool + " export " + db + " --out " + bundle, text);
+  EXPECT_TRUE(exited(rc)) << "export crashed: " << text;
+  EXPECT_NE(rc, 0) << text;
+  EXPECT_FALSE(fs::exists(bundle));
+  rc = run_capture(tool + " verify " + db, text);
+  EXPECT_EQ(rc, 1) << text;
+  EXPECT_NE(text.find("NULL"), std::string::npos) << text;
+  fs::remove(db);
+}
+
+// Found: failed SQLite steps are ignored in info, which then reports wrong counts.
+TEST(MapToolHardening, InfoReportsAFailedStepInsteadOfWrongCounts) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string db = scratch("pages.db");
+  small_map(db, 600);
+  sql(db, "PRAGMA journal_mode = DELETE;");
+  std::int64_t page = 0, page_size = 0;
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT pageno, pgsize FROM dbstat WHERE name = 'nodes' AND pagetype = 'leaf' "
+                                      "ORDER BY path DESC LIMIT 1",
+                                 -1, &st, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    page = sqlite3_column_int64(st, 0);
+    page_size = sqlite3_column_int64(st, 1);
+    sqlite3_finalize(st);
+    sqlite3_close(raw);
+  }
+  {
+    std::fstream f(db, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp((page - 1) * page_size);
+    const std::string garbage(std::size_t(page_size), '\xA5');
+    f.write(garbage.data(), std::streamsize(garbage.size()));
+  }
+  std::string text;
+  const int rc = run_capture(tool + " info " + db + " --json", text);
+  EXPECT_EQ(rc, 1) << "info reported: " << text;
+  EXPECT_NE(text.find("malformed"), std::string::npos) << text;
+  EXPECT_EQ(text.find("\"nodes\""), std::string::npos) << "counts printed: " << text;
+  fs::remove(db);
+}
+
+// Found: `dub4-map build` commits an experience of 1 node when VO failed on 39 of 40 frames, with rc
+// 0 and no warning. Below the minimum (--min-nodes, --min-tracked) it is refused, nothing committed;
+// above it, the failures are reported.
+TEST(MapToolHardening, BuildRefusesAnExperienceVoBarelyTrackedAndWarnsOfFailures) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string log = render("vofail", 8, 21), blank = scratch("vofail-blank"), db = scratch("vofail.db");
+  int frames = 0;
+  {  // every frame after the first black: VO finds nothing to track
+    const dub4::host::PngDecoder png;
+    dub4::hal::StereoLogReader in;
+    ASSERT_TRUE(dub4::hal::StereoLogReader::open(log, in, &png).ok);
+    const dub4::StereoCalib& c = in.calib();
+    std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * in.channels()), r(l.size());
+    const dub4::ImageU8 lv = dub4::make_view(l.data(), c.width, c.height, in.channels()),
+                        rv = dub4::make_view(r.data(), c.width, c.height, in.channels());
+    dub4::hal::StereoLogWriter wr;
+    ASSERT_TRUE(wr.open(blank, c, in.meta()).ok);
+    frames = in.frame_count();
+    for (int k = 0; k < frames; ++k) {
+      ASSERT_TRUE(in.read_frame(k, lv, rv).ok);
+      if (k > 0) std::fill(l.begin(), l.end(), 0), std::fill(r.begin(), r.end(), 0);
+      ASSERT_TRUE(wr.write_frame(in.time(k), dub4::as_const(lv), dub4::as_const(rv), nullptr).ok);
+    }
+    ASSERT_TRUE(wr.commit().ok);
+  }
+  ASSERT_GE(frames, 20);
+  std::string text;
+  EXPECT_EQ(run_capture(tool + " build " + blank + " --map " + db + " --vocab none", text), 1) << text;
+  const std::string failed = "VO failed on " + std::to_string(frames - 1) + " of " + std::to_string(frames - 1);
+  EXPECT_NE(text.find(failed), std::string::npos) << text;
+  EXPECT_NE(text.find("experience not written"), std::string::npos) << text;
+  {
+    dub4::mapstore::MapDb m;
+    ASSERT_TRUE(m.open_read_only(db).ok);
+    std::vector<dub4::mapstore::ExperienceInfo> exps;
+    ASSERT_TRUE(m.experiences(exps).ok);
+    EXPECT_TRUE(exps.empty()) << "an experience was committed";
+  }
+  // With the minimum lowered it is written, and the failures are said.
+  EXPECT_EQ(run_capture(tool + " build " + blank + " --map " + db + " --vocab none --min-nodes 1 --min-tracked 0", text), 0)
+      << text;
+  EXPECT_NE(text.find("warning"), std::string::npos) << text;
+  EXPECT_NE(text.find(failed), std::string::npos) << text;
+  // A good log builds without a warning.
+  EXPECT_EQ(run_capture(tool + " build " + log + " --map " + db + " --vocab none", text), 0) << text;
+  EXPECT_EQ(text.find("warning"), std::string::npos) << text;
+  for (const auto& p : {log, blank}) fs::remove_all(p);
+  fs::remove(db);
 }

@@ -223,13 +223,14 @@ TEST(MapDb, ASchemaThreeMapIsMigratedWithoutAVocabulary) {
   {  // back to what a schema-3 build wrote
     sqlite3* raw = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; PRAGMA user_version = 3;", nullptr, nullptr, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE vocabulary; ALTER TABLE edges DROP COLUMN crc; PRAGMA user_version = 3;", nullptr,
+                           nullptr, nullptr),
+              SQLITE_OK);
     sqlite3_close(raw);
   }
   MapDb db;
   ASSERT_TRUE(db.open(path, false).ok);
-  EXPECT_EQ(db.schema_version(), 4);
-  EXPECT_EQ(kSchemaVersion, 4);
+  EXPECT_EQ(db.schema_version(), kSchemaVersion);
   EXPECT_TRUE(db.verify().ok) << db.verify().message;
   PlaceVocabulary got;
   bool found = true;

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 
@@ -76,6 +77,8 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
     const ImageU8 lv = make_view(l.data(), c.width, c.height, ch), rv = make_view(r.data(), c.width, c.height, ch);
     if (auto st = src.read_frame(i, lv, rv); !st) return fail(mapstore::Result::error(st.message));
     const VoResult v = vo.process(as_const(lv), as_const(rv), std::uint64_t(i));
+    sum.frames = i + 1;
+    if (i > 0 && v.status != VoStatus::Ok) ++sum.vo_failures;
     if (v.status == VoStatus::Ok) {
       T_node_k = T_node_k * v.T_k_km1.inverse();
       T_exp_k = T_exp_k * v.T_k_km1.inverse();
@@ -98,6 +101,19 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
     nodes.push_back(std::move(n));
     T_node_k = Eigen::Isometry3d::Identity();
     cov.setZero();
+  }
+  sum.nodes = int(nodes.size());
+  {
+    const int pairs = std::max(sum.frames - 1, 0), tracked = pairs - sum.vo_failures;
+    if (sum.nodes < config.min_nodes || double(tracked) < config.min_tracked_fraction * pairs) {
+      char need[96];
+      std::snprintf(need, sizeof need, "at least %d nodes and %.0f%% of its frame pairs tracked", config.min_nodes,
+                    100.0 * config.min_tracked_fraction);
+      return fail(mapstore::Result::error(dir + ": VO failed on " + std::to_string(sum.vo_failures) + " of " +
+                                          std::to_string(pairs) + " frame pairs and gave " + std::to_string(sum.nodes) +
+                                          (sum.nodes == 1 ? " node" : " nodes") + "; an experience needs " + need +
+                                          " (--min-nodes, --min-tracked)"));
+    }
   }
   if (config.patches)
     if (auto res = mine_patches(db, src, T_exp_frame, stage_nodes, config.patch, progress, sum.patches); !res)

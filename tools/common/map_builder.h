@@ -21,6 +21,9 @@ using Progress = std::function<void(const char* stage, int done, int total)>;
 struct BuildSummary {
   std::int64_t experience = 0;
   int nodes = 0, closures = 0, match_attempts = 0, global_sweeps = 0;
+  // VO over the log: frames read, and of the frame pairs (every frame after the first) those VO did
+  // not track (a status other than Ok: too few matches, RANSAC or the solver failed, bad input).
+  int frames = 0, vo_failures = 0;
   PatchStageSummary patches;  // when mined
 };
 
@@ -40,6 +43,12 @@ struct BuildConfig {
   PointCueConfig cues;
   bool patches = true;  // mine patch landmarks (the `patch` cue), as the pod's cues.patch.enabled defaults
   PatchStageConfig patch;
+  // Too little of the log tracked to be an experience: refused (an error naming the counts, nothing
+  // written) when VO gives it fewer than min_nodes nodes, or tracks fewer than min_tracked_fraction of
+  // its frame pairs. `dub4-map build --min-nodes / --min-tracked`. Defaults: 2 nodes (an experience
+  // needs one odometry edge to localise along) and half the frame pairs.
+  int min_nodes = 2;
+  double min_tracked_fraction = 0.5;
 };
 
 // Appends `log_dir` as one experience. On any error nothing of it is written.
