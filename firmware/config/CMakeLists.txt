@@ -1,5 +1,5 @@
-# The pod's configuration: one parameter table over the modules' Config structs, read from OpenCV YAML
-# (core module only), overridden from the command line, validated and costed in bytes before init.
+# The pod's configuration: one parameter table over the modules' Config structs, read from YAML (the
+# subset reader in core/common/yaml_text.h), overridden from the command line, validated and costed in bytes before init.
 # Uses the journal's capacity struct from its header only; the journal library itself is not linked.
 add_library(dub4_pod_config
   param_table.cpp
@@ -7,7 +7,6 @@ add_library(dub4_pod_config
   pod_config.cpp
   pod_config_yaml.cpp
   pod_config_validate.cpp
-  yaml_integer_check.cpp
   memory_budget.cpp
 )
 target_include_directories(dub4_pod_config PUBLIC ${PROJECT_SOURCE_DIR})

@@ -77,10 +77,15 @@ struct PodConfig {
   JournalSettings journal;
 };
 
-// Reads an OpenCV YAML file (nested maps of the table's dotted names) onto cfg: missing keys keep the
-// value cfg has. Unknown or duplicate keys, wrong types, out-of-range values, malformed YAML and an
-// unreadable file are errors naming the file, the key and the allowed range; cfg is then unchanged.
+// Reads a YAML file (%YAML:1.0, nested maps of the table's dotted names) onto cfg: missing keys keep
+// the value cfg has. Unknown or duplicate keys, wrong types, out-of-range values, malformed YAML, a
+// file over yaml::Limits{}.max_bytes and an unreadable file are errors naming the file, the line, the
+// key and the allowed range; cfg is then unchanged. The reader is core/common/yaml_text.h's (bounded,
+// no recursion, never throws: docs/HARDENING.md).
 bool load_pod_config(const std::string& path, PodConfig& cfg, std::string& error);
+// The same from memory, `name` starting every error (the fuzz target's entry point, issue 14; keep
+// the name stable). Never throws, hangs or crashes on any text.
+bool parse_pod_config_text(std::string_view text, const std::string& name, PodConfig& cfg, std::string& error);
 // Every parameter with its documentation as comments; load_pod_config of it gives cfg back exactly.
 std::string pod_config_yaml(const PodConfig& cfg);
 bool write_pod_config(const std::string& path, const PodConfig& cfg, std::string& error);

@@ -1,20 +1,26 @@
-// PodConfig to and from OpenCV YAML: nested maps of the table's dotted names. The file is read into
-// memory first (its integers are checked before OpenCV's reader can wrap them) and parsed there; every
-// key is looked up in the table, so a misspelt key is an error rather than a silently kept default.
-#include <opencv2/core.hpp>
-
+// PodConfig to and from YAML: nested maps of the table's dotted names. The file is read into memory
+// (at most yaml::Limits{}.max_bytes) and parsed there by the YAML subset reader
+// (core/common/yaml_text.h), which is robust against untrusted text (issue 14: OpenCV's FileStorage
+// reader hung, aborted or overflowed its stack on small crafted files) and reads integers exactly
+// (FileStorage kept them in 32 bits). Every key is looked up in the table, so a misspelt key is an
+// error rather than a silently kept default.
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <algorithm>
 #include <set>
+#include <vector>
 
+#include "core/common/yaml_text.h"
 #include "firmware/config/param_table.h"
-#include "firmware/config/yaml_integer_check.h"
 
 namespace dub4::config {
 namespace {
+
+using yaml::Kind;
+using yaml::Node;
 
 bool read_text(const std::string& path, std::string& text, std::string& error) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
@@ -22,14 +28,23 @@ bool read_text(const std::string& path, std::string& text, std::string& error) {
     error = path + ": cannot open (" + std::strerror(errno) + ")";
     return false;
   }
-  char buf[4096];
+  const std::size_t max_bytes = yaml::Limits{}.max_bytes;
+  char buf[8192];
   std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-  const bool failed = std::ferror(f);
+  bool too_large = false;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
+    if (text.size() + n > max_bytes) {
+      too_large = true;
+      break;
+    }
+    text.append(buf, n);
+  }
+  const bool failed = !too_large && std::ferror(f);
   const int err = errno;
   std::fclose(f);
+  if (too_large) error = path + ": larger than " + std::to_string(max_bytes) + " bytes";
   if (failed) error = path + ": cannot read (" + std::strerror(err) + ")";
-  return !failed;
+  return !failed && !too_large;
 }
 
 // True when some parameter's name starts with "section.".
@@ -49,32 +64,32 @@ bool is_real_type(const Param& p) {
   return t == "double" || t == "float";
 }
 
-std::string shortest(double v) {
-  char buf[64];
-  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+// "010": YAML 1.1 (and OpenCV's reader) take it as octal 8, YAML 1.2 as 10; refused either way.
+bool leading_zero(const Node& n) {
+  std::string_view t = n.text;
+  if (n.quoted || n.kind != Kind::scalar) return false;
+  if (!t.empty() && (t[0] == '-' || t[0] == '+')) t.remove_prefix(1);
+  return t.size() > 1 && t[0] == '0' && t.find_first_not_of("0123456789") == std::string_view::npos;
 }
 
-std::string kind_of(const cv::FileNode& n) {
-  if (n.isInt()) return "the integer " + std::to_string(int(n));
-  if (n.isReal()) return "the number " + shortest(double(n));
-  if (n.isString()) return "the string '" + n.string() + "'";
-  if (n.isMap()) return "a map";
-  if (n.isSeq()) return "a sequence";
-  return "no value";
-}
+std::string at_line(const Node& n) { return "line " + std::to_string(n.line) + ": "; }
 
 // The node as the text set_from_text reads, or false when its YAML type cannot be the parameter's.
-bool scalar_text(const Param& p, const cv::FileNode& n, std::string& text, std::string& error) {
-  if (n.isInt() && (is_integer_type(p) || is_real_type(p))) {
-    text = std::to_string(int(n));
+bool scalar_text(const Param& p, const Node& n, std::string& text, std::string& error) {
+  if (leading_zero(n)) {
+    error = at_line(n) + p.name + ": " + n.text + " has a leading zero (YAML 1.1 reads it as octal)";
+    return false;
+  }
+  if (yaml::is_integer(n) && (is_integer_type(p) || is_real_type(p))) {
+    text = n.text[0] == '+' ? n.text.substr(1) : n.text;
     return true;
   }
-  if (n.isReal() && (is_real_type(p) || std::string_view(param_type(p)) == "int64")) {
-    text = shortest(double(n));
+  if (yaml::is_number(n) && (is_real_type(p) || std::string_view(param_type(p)) == "int64")) {
+    text = yaml::number_text(n);
     return true;
   }
-  if (n.isString() && !is_integer_type(p) && !is_real_type(p)) {
-    text = n.string();
+  if (n.kind == Kind::scalar && !is_integer_type(p) && !is_real_type(p) && (n.quoted || !yaml::is_number(n))) {
+    text = n.text;
     return true;
   }
   const std::string allowed = allowed_values(p);
@@ -83,59 +98,60 @@ bool scalar_text(const Param& p, const cv::FileNode& n, std::string& text, std::
                                : is_real_type(p)  ? "a number in " + allowed
                                : is_string        ? std::string("a string")
                                                   : "one of " + allowed;
-  error = std::string(p.name) + ": expects " + expected + ", got " + kind_of(n) +
-          (is_string && (n.isInt() || n.isReal()) ? " (quote it)" : "");
+  error = at_line(n) + p.name + ": expects " + expected + ", got " + yaml::describe(n) +
+          (is_string && yaml::is_number(n) ? " (quote it)" : "");
   return false;
 }
 
-bool read_node(const cv::FileNode& node, const std::string& name, PodConfig& cfg, std::set<std::string>& seen,
-               std::string& error) {
-  const Param* p = find_param(name);
-  if (node.isMap() && !p) {
-    if (!name.empty() && !is_section(name)) {
-      error = "unknown key '" + name + "'";
+// The document's maps, flattened onto dotted names. Iterative (an explicit stack), though the
+// reader's depth limit would bound recursion too.
+bool read_tree(const yaml::Document& doc, PodConfig& cfg, std::string& error) {
+  std::set<std::string> seen;
+  struct Item {
+    const Node* node;
+    std::string name;
+  };
+  std::vector<Item> todo;
+  for (const Node* c = doc.first(doc.root()); c; c = doc.next(*c)) todo.push_back({c, c->key});
+  std::reverse(todo.begin(), todo.end());
+  while (!todo.empty()) {
+    const Item item = todo.back();
+    todo.pop_back();
+    const Node& node = *item.node;
+    const std::string& name = item.name;
+    const Param* p = find_param(name);
+    if (node.kind == Kind::map && !p) {
+      if (!is_section(name)) {
+        error = at_line(node) + "unknown key '" + name + "'";
+        return false;
+      }
+      std::vector<Item> children;
+      for (const Node* c = doc.first(node); c; c = doc.next(*c)) children.push_back({c, name + "." + c->key});
+      todo.insert(todo.end(), children.rbegin(), children.rend());
+      continue;
+    }
+    if (!p) {
+      error = at_line(node) + (is_section(name) ? "'" + name + "' must be a map of " + name + ".* parameters"
+                                                : "unknown key '" + name + "'");
       return false;
     }
-    for (cv::FileNodeIterator it = node.begin(); it != node.end(); ++it) {
-      const cv::FileNode child = *it;
-      if (!read_node(child, name.empty() ? child.name() : name + "." + child.name(), cfg, seen, error)) return false;
+    if (!seen.insert(name).second) {
+      error = at_line(node) + "duplicate key '" + name + "'";
+      return false;
     }
-    return true;
+    std::string text;
+    if (!scalar_text(*p, node, text, error)) return false;
+    if (!set_from_text(*p, text, cfg, error)) {
+      error = at_line(node) + error;
+      return false;
+    }
   }
-  if (!p) {
-    error = is_section(name) ? "'" + name + "' must be a map of " + name + ".* parameters"
-                             : "unknown key '" + name + "'";
-    return false;
-  }
-  if (!seen.insert(name).second) {
-    error = "duplicate key '" + name + "'";
-    return false;
-  }
-  std::string text;
-  return scalar_text(*p, node, text, error) && set_from_text(*p, text, cfg, error);
-}
-
-// OpenCV's message ends "in function '(LINE): reason'" for parse errors.
-std::string parse_problem(const cv::Exception& e) {
-  const std::string key = "in function '";
-  const std::size_t at = e.msg.find(key);
-  if (at == std::string::npos) return e.err;
-  std::string where = e.msg.substr(at + key.size());
-  where = where.substr(0, where.rfind('\''));
-  if (where.size() > 2 && where[0] == '(') {
-    const std::size_t close = where.find("):");
-    if (close != std::string::npos) return "line " + where.substr(1, close - 1) + ":" + where.substr(close + 2);
-  }
-  return where.empty() ? e.err : where;
+  return true;
 }
 
 std::string yaml_scalar(const Param& p, const PodConfig& cfg) {
   const std::string v = format_value(p, cfg);
   const std::string_view type = param_type(p);
-  if (type == "int64") {  // beyond 32 bits OpenCV's reader would wrap an integer; a real holds it exactly
-    const long long x = std::stoll(v);
-    return x > std::numeric_limits<std::int32_t>::max() || x < std::numeric_limits<std::int32_t>::min() ? v + ".0" : v;
-  }
   if (type != "string") return v;
   std::string q = "\"";
   for (char c : v) {
@@ -147,38 +163,39 @@ std::string yaml_scalar(const Param& p, const PodConfig& cfg) {
 
 }  // namespace
 
+bool parse_pod_config_text(std::string_view text, const std::string& name, PodConfig& cfg, std::string& error) {
+  try {
+    if (text.empty()) {
+      error = name + ": empty file";
+      return false;
+    }
+    yaml::Document doc;
+    std::string why;
+    if (!yaml::parse(text, doc, why)) {
+      error = name + ": malformed YAML: " + why;
+      return false;
+    }
+    if (doc.root().kind != Kind::map) {
+      error = name + ": not a YAML map of pod parameters";
+      return false;
+    }
+    PodConfig loaded = cfg;
+    if (!read_tree(doc, loaded, error)) {
+      error = name + ": " + error;
+      return false;
+    }
+    cfg = loaded;
+    return true;
+  } catch (const std::exception& e) {  // allocation failure: an error, never an abort
+    error = name + ": cannot read the configuration: " + e.what();
+    return false;
+  }
+}
+
 bool load_pod_config(const std::string& path, PodConfig& cfg, std::string& error) {
   std::string text;
   if (!read_text(path, text, error)) return false;
-  if (text.empty()) {
-    error = path + ": empty file";
-    return false;
-  }
-  std::string why;
-  if (!check_yaml_integers(text, why)) {
-    error = path + ":" + why;
-    return false;
-  }
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    error = path + ": malformed YAML: " + parse_problem(e) +
-            (text.starts_with("%YAML") ? "" : " (the first line must be %YAML:1.0)");
-    return false;
-  }
-  if (!fs.isOpened() || !fs.root().isMap()) {
-    error = path + ": not a YAML map of pod parameters";
-    return false;
-  }
-  PodConfig loaded = cfg;
-  std::set<std::string> seen;
-  if (!read_node(fs.root(), "", loaded, seen, error)) {
-    error = path + ": " + error;
-    return false;
-  }
-  cfg = loaded;
-  return true;
+  return parse_pod_config_text(text, path, cfg, error);
 }
 
 std::string pod_config_yaml(const PodConfig& cfg) {

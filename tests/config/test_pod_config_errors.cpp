@@ -2,6 +2,8 @@
 // what is allowed, and leaves the config as it was.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "config_test_support.h"
 #include "firmware/config/pod_config.h"
 
@@ -43,7 +45,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"unknown section", "localizer:\n  search_radius_m: 15\n", {"unknown key", "'localizer'"}},
         BadFile{"section given a value", "vo: 3\n", {"'vo' must be a map"}},
         BadFile{"duplicate key", "vo:\n  fast:\n    threshold: 20\n    threshold: 21\n",
-                {"duplicate key", "vo.fast.threshold"}},
+                {"line 6, column 5: duplicate key 'threshold'"}},
+        BadFile{"duplicate key, dotted and nested", "vo.fast.threshold: 20\nvo:\n  fast:\n    threshold: 21\n",
+                {"line 6: duplicate key 'vo.fast.threshold'"}},
         BadFile{"string for an integer", "vo:\n  fast:\n    threshold: abc\n",
                 {"vo.fast.threshold", "expects an integer in [1, 254]", "string 'abc'"}},
         BadFile{"real for an integer", "vo:\n  fast:\n    threshold: 20.5\n",
@@ -61,8 +65,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"negative rate", "pod:\n  rate_hz: -16\n", {"pod.rate_hz", "[0, 1000]"}},
         BadFile{"bad CAN spec", "pod:\n  can: \"usb:0\"\n", {"pod.can", "socketcan:IFACE, candump:FILE or none"}},
         BadFile{"integer beyond 32 bits", "localiser:\n  max_nodes: 4294967312\n",
-                {":4: max_nodes: 4294967312", "32 bits"}},
-        BadFile{"octal-looking integer", "pod:\n  start_node: 010\n", {":4: start_node: 010", "leading zero"}},
+                {"line 4: localiser.max_nodes: 4294967312 is out of range"}},
+        BadFile{"octal-looking integer", "pod:\n  start_node: 010\n", {"line 4: pod.start_node: 010", "leading zero"}},
         BadFile{"bad indentation", "pod:\n  rate_hz: 16\n   status_rate_hz: [\n", {"malformed YAML", "line 5"}},
         BadFile{"a sequence, not a map", "- 1\n- 2\n", {"not a YAML map"}},
         BadFile{"header only", "", {"not a YAML map"}}));
@@ -82,6 +86,45 @@ TEST(BadConfigFile, EmptyFileAndMissingHeaderAreNamed) {
   EXPECT_NE(error.find("empty file"), std::string::npos) << error;
   EXPECT_FALSE(load_pod_config(dir.write("plain.yml", "pod:\n  rate_hz: 16\n"), cfg, error));
   EXPECT_NE(error.find("first line must be %YAML:1.0"), std::string::npos) << error;
+}
+
+// Issue 14: inputs that made OpenCV's YAML reader throw std::length_error (SIGABRT), loop for ever or
+// overflow the stack are refused at once, naming the file and the line; so is an oversized file.
+TEST(BadConfigFile, Issue14YamlThatHungOrCrashedTheReaderIsRefused) {
+  ScratchDir dir;
+  const std::string cases[] = {
+      "%YAML:1.\n a:d\n :",
+      "%YAML:1.0\n a:d\n :",
+      "%YAML:1.\n!!binary ., 15., 20., 25., 30., 35., 40. ]\n",
+      "%YAML:1.0\n!!binary ., 15., 20., 25., 30., 35., 40. ]\n",
+      "%YAML:1.0\n---\npod: " + std::string(40000, '[') + "\n",
+      "%YAML:1.0\n---\n" + [] {
+        std::string deep;
+        for (int d = 0; d < 200; ++d) deep += std::string(std::size_t(d), ' ') + "pod:\n";
+        return deep;
+      }(),
+  };
+  const auto start = std::chrono::steady_clock::now();
+  for (const std::string& text : cases) {
+    const std::string path = dir.write("bad.yml", text);
+    PodConfig cfg;
+    std::string error;
+    EXPECT_FALSE(load_pod_config(path, cfg, error)) << text.substr(0, 60);
+    EXPECT_NE(error.find(path), std::string::npos) << error;
+    EXPECT_TRUE(error.find("line ") != std::string::npos || error.find("not a YAML map") != std::string::npos) << error;
+    EXPECT_FALSE(parse_pod_config_text(text, "mem", cfg, error));
+    EXPECT_EQ(error.rfind("mem: ", 0), 0u) << error;
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  PodConfig cfg;
+  std::string error;
+  const std::string big = dir.write("big.yml", "%YAML:1.0\n---\n" + std::string(std::size_t(5) << 20, '#'));
+  EXPECT_FALSE(load_pod_config(big, cfg, error));
+  EXPECT_NE(error.find("larger than 4194304 bytes"), std::string::npos) << error;
+  // Beyond 32 bits an int64 now reads exactly as written (OpenCV's reader wrapped it).
+  ASSERT_TRUE(parse_pod_config_text("%YAML:1.0\n---\njournal:\n  max_file_bytes: 5000000000\n", "mem", cfg, error))
+      << error;
+  EXPECT_EQ(cfg.journal.capacity.max_file_bytes, 5'000'000'000);
 }
 
 TEST(Override, AppliesOneParameter) {
