@@ -26,7 +26,7 @@ int usage_error(const std::string& what, const dub4::cli::Command* c = nullptr) 
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   const std::string cmd = argc > 1 ? argv[1] : "";
   if (cmd == "--help" || cmd == "-h") {
     std::printf("%s", full_help().c_str());
@@ -53,3 +53,6 @@ int main(int argc, char** argv) {
   if (rc == 0) dub4::pod::print_run_summary(summary, json);
   return rc;
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4", argc, argv, program_main); }

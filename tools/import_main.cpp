@@ -49,7 +49,7 @@ int usage_error(const std::string& what, const cli::Command* c = nullptr) { retu
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   Options o;
   const cli::Command kitti = kitti_command(o), euroc = euroc_command(o);
   const std::string source = argc > 1 ? argv[1] : "";
@@ -89,3 +89,6 @@ int main(int argc, char** argv) {
   std::printf("wrote %s\n", o.out.c_str());
   return 0;
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-import", argc, argv, program_main); }

@@ -448,7 +448,7 @@ int usage_error(const std::string& what, const cli::Command* c = nullptr) { retu
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   Options o;
   const cli::Command commands[] = {build_command(o), export_command(o), info_command(o), verify_command(o),
                                    merge_command(o), vocab_command(o)};
@@ -487,3 +487,6 @@ int main(int argc, char** argv) {
   std::printf("%s: ok\n", path.c_str());
   return 0;
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-map", argc, argv, program_main); }

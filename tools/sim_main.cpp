@@ -248,7 +248,7 @@ int cmd_network(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   if (argc < 2) return usage_error("dub4-sim: no command");
   const std::string cmd = argv[1];
   if (cmd == "--help" || cmd == "-h") {
@@ -270,3 +270,6 @@ int main(int argc, char** argv) {
   if (cmd == "network") return cmd_network(argc - 2, argv + 2);
   return usage_error("dub4-sim: unknown command " + cmd);
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-sim", argc, argv, program_main); }

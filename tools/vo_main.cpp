@@ -72,7 +72,7 @@ double percentile(std::vector<double> v, double q) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   Options opt;
   const dub4::cli::Command cmd = command(opt);
   if (dub4::cli::wants_help(argc - 1, argv + 1)) {
@@ -184,3 +184,6 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-vo", argc, argv, program_main); }

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 
 namespace dub4::cli {
 namespace {
@@ -278,6 +279,41 @@ std::string help(const std::string& program, const std::string& summary, const s
     out += help(*c);
   }
   return out;
+}
+
+namespace {
+
+const char* guarded_program = "dub4";
+
+void report_exception(std::exception_ptr e) {
+  try {
+    if (e) std::rethrow_exception(e);
+    std::fprintf(stderr, "%s: error: terminated without an exception\n", guarded_program);
+  } catch (const std::exception& x) {
+    std::fprintf(stderr, "%s: error: %s\n", guarded_program, x.what());
+  } catch (...) {
+    std::fprintf(stderr, "%s: error: an exception of unknown type\n", guarded_program);
+  }
+}
+
+[[noreturn]] void on_terminate() {
+  report_exception(std::current_exception());
+  std::fflush(stderr);
+  std::_Exit(kUncaughtExitStatus);
+}
+
+}  // namespace
+
+int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**)) {
+  guarded_program = program;
+  std::set_terminate(on_terminate);
+  try {
+    return body(argc, argv);
+  } catch (...) {
+    report_exception(std::current_exception());
+    std::fflush(stdout);
+    return kUncaughtExitStatus;
+  }
 }
 
 }  // namespace dub4::cli

@@ -76,6 +76,13 @@ bool wants_help(int argc, char** argv);
 // "usage: PROGRAM COMMAND [options]; PROGRAM --help lists ..."), on stderr. Returns 2, the exit status.
 int usage_error(const std::string& error, const Command* c, const std::string& program);
 
+// Every dub4 executable's main (issue 14): runs body(argc, argv) and returns its exit status. An
+// exception that escapes it (std::bad_alloc, std::length_error, cv::Exception, anything else) ends
+// the program with "PROGRAM: error: WHAT" on stderr and status kUncaughtExitStatus; so does one that
+// reaches std::terminate from another thread or a noexcept function. Never an abort (SIGABRT).
+constexpr int kUncaughtExitStatus = 70;  // EX_SOFTWARE
+int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**));
+
 // "usage: NAME [flags] POSITIONALS", the summary, then one line per flag:
 //   "  --length METRES      metres of the route to render (default: 1000)"
 std::string help(const Command& c);

@@ -1,7 +1,10 @@
 // The flag table (firmware/config/cli_flags.h): one table drives the parser and --help.
 #include <gtest/gtest.h>
 
+#include <new>
+#include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "firmware/config/cli_flags.h"
@@ -109,6 +112,42 @@ TEST(CliFlags, NumbersAreParsedWholeAndFormattedShortest) {
   EXPECT_EQ(cli::format_number(0.1), "0.1");
   EXPECT_EQ(cli::format_number(1000), "1000");
   EXPECT_EQ(cli::format_number(1.0 / 16), "0.0625");
+}
+
+}  // namespace
+}  // namespace dub4
+
+namespace dub4 {
+namespace {
+
+// Issue 14: an exception escaping a tool's main (std::length_error from a parser, bad_alloc, anything)
+// was an abort (SIGABRT); through guarded_main it is "PROGRAM: error: WHAT" and status 70.
+int throws_length_error(int, char**) { throw std::length_error("basic_string::_M_create"); }
+int throws_bad_alloc(int, char**) { throw std::bad_alloc(); }
+int throws_int(int, char**) { throw 42; }
+int returns_three(int, char**) { return 3; }
+int throws_in_a_thread(int, char**) {
+  std::thread t([] { throw std::runtime_error("from a worker"); });
+  t.join();
+  return 0;
+}
+
+TEST(GuardedMain, Issue14AnyExceptionIsAnErrorAndStatus70NotAnAbort) {
+  EXPECT_EQ(cli::guarded_main("tool", 0, nullptr, returns_three), 3);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(cli::guarded_main("dub4-vo", 0, nullptr, throws_length_error), cli::kUncaughtExitStatus);
+  EXPECT_EQ(cli::guarded_main("dub4-map", 0, nullptr, throws_bad_alloc), 70);
+  EXPECT_EQ(cli::guarded_main("dub4", 0, nullptr, throws_int), 70);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("dub4-vo: error: basic_string::_M_create"), std::string::npos) << err;
+  EXPECT_NE(err.find("dub4-map: error: std::bad_alloc"), std::string::npos) << err;
+  EXPECT_NE(err.find("dub4: error: an exception of unknown type"), std::string::npos) << err;
+}
+
+TEST(GuardedMainDeathTest, Issue14AnExceptionInAnotherThreadExits70) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(cli::guarded_main("dub4", 0, nullptr, throws_in_a_thread), testing::ExitedWithCode(70),
+              "dub4: error: from a worker");
 }
 
 }  // namespace

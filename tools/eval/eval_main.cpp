@@ -351,7 +351,7 @@ Result run_cross_validation(const Options& o, dub4::eval::EvalReport& report) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   Options o;
   const dub4::cli::Command cmd = command(o);
   if (dub4::cli::wants_help(argc - 1, argv + 1)) {
@@ -390,3 +390,6 @@ int main(int argc, char** argv) {
   if (o.json) std::printf("%s\n", dub4::eval::report_json(report, o.timing).c_str());
   return 0;
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-eval", argc, argv, program_main); }

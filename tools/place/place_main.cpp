@@ -238,7 +238,7 @@ int cmd_export(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int program_main(int argc, char** argv) {
   if (argc < 2) return cli::usage_error("dub4-place: no command", nullptr, kProgram);
   const std::string cmd = argv[1];
   if (cmd == "--help" || cmd == "-h") {
@@ -249,3 +249,6 @@ int main(int argc, char** argv) {
   if (cmd == "export") return cmd_export(argc - 2, argv + 2);
   return cli::usage_error("dub4-place: unknown command " + cmd, nullptr, kProgram);
 }
+
+// Any exception is an error message and exit status 70, never an abort (issue 14).
+int main(int argc, char** argv) { return dub4::cli::guarded_main("dub4-place", argc, argv, program_main); }
