@@ -189,3 +189,11 @@ add_dependencies(test_place_tool dub4-place)
 # vectorised kernels that had none elsewhere (issue 16; docs/ECU.md).
 dub4_test(test_simd simd/test_simd.cpp)
 target_link_libraries(test_simd PRIVATE dub4_core)
+
+# The fleet pipeline on a real, single-node Slurm (issue 15, docs/FLEET.md): tools/fleet/submit.sh
+# against `dub4-map build`, with one array task killed half-way. Skipped (77) where Slurm cannot start.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME fleet_slurm
+    COMMAND ${PROJECT_SOURCE_DIR}/tests/fleet/test_fleet_slurm.sh $<TARGET_FILE_DIR:dub4-map> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fleet_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 2400 LABELS fleet_slurm)
+endif()

@@ -5,8 +5,11 @@
 //   info host.db [--json]        experiences, nodes, edges, landmarks (opens the map read-only)
 //   verify host.db               schema, foreign keys, edge and landmark checksums, edge values; opens
 //                                the map read-only (never modifies it); non-zero exit on a fault
-//   merge JOURNAL --map host.db  bring a pod journal's experiences and path memory into the map
+//   merge JOURNAL... --map host.db  bring pod journals' experiences and path memory into the map
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
+//   ingest LOG --out PART.db     build's first stage for one log, without loop closures (docs/FLEET.md)
+//   close PART.db... --map host.db  build's second stage: the parts into the map with their loop closures
+//   dump host.db [--hash]        the canonical dump (mapstore/map_dump.h): two maps with one dump are one map
 //   vocab --out FILE MAP.db...   train the place-recognition vocabulary and Chow-Liu tree on the maps'
 //                                SURF landmarks (docs/PLACE_RECOGNITION.md)
 #include <algorithm>
@@ -23,8 +26,10 @@
 #include "mapstore/journal_merge.h"
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
+#include "mapstore/map_dump.h"
 #include "tools/common/build_with_progress.h"
 #include "tools/common/cue_list.h"
+#include "tools/common/fleet_stages.h"
 #include "firmware/config/cli_flags.h"
 #include "tools/common/png_io.h"
 #include "tools/common/progress.h"
@@ -41,6 +46,7 @@ struct Options {
   std::string vocab = dub4::host::shipped_vocabulary_path();
   bool vocab_given = false;  // --vocab on the command line: it replaces the map's own
   bool json = false;
+  bool skip_merged = false;  // merge: a journal already merged is skipped
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
   dub4::host::VocabTrainConfig train;
   std::uint64_t max_descriptors = 0;
@@ -59,23 +65,25 @@ cli::Command with_inputs(cli::Command c, Options& o, const char* what, int min, 
   return c;
 }
 
+cli::Flag vocab_flag(Options& o) {
+  return cli::custom("--vocab", "FILE",
+                     "the place-recognition vocabulary the map keeps (dub4-map vocab); a map that has one "
+                     "keeps it unless --vocab is given; none: store none",
+                     o.vocab, [&o](const std::string& v, std::string& e) {
+                       if (v.empty()) return e = "--vocab: empty path", false;
+                       o.vocab = v;
+                       o.vocab_given = true;
+                       return true;
+                     });
+}
+
 cli::Command build_command(Options& o) {
   return with_inputs({"dub4-map build", "",
                       "runs VO over each stereo log and appends it to the map as one experience (one node per metre,\n"
                       "odometry edges with VO covariances, the nodes' landmarks, loop closures into the map it joins);\n"
                       "each experience in one transaction. Without a log, only --vocab: gives the map that vocabulary",
                       {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map)),
-                       dub4::host::cues_flag(o.cues),
-                       cli::custom("--vocab", "FILE",
-                                   "the place-recognition vocabulary the map keeps (dub4-map vocab); a map that has one "
-                                   "keeps it unless --vocab is given; none: store none",
-                                   o.vocab,
-                                   [&o](const std::string& v, std::string& e) {
-                                     if (v.empty()) return e = "--vocab: empty path", false;
-                                     o.vocab = v;
-                                     o.vocab_given = true;
-                                     return true;
-                                   }),
+                       dub4::host::cues_flag(o.cues), vocab_flag(o),
                        cli::value("--min-nodes", "N",
                                   "a log whose VO gives fewer nodes is refused: nothing of it written, non-zero exit",
                                   o.min_nodes, 1, 1000000),
@@ -130,15 +138,112 @@ cli::Command vocab_command(Options& o) {
 
 cli::Command merge_command(Options& o) {
   return with_inputs({"dub4-map merge", "",
-                      "brings a pod journal's new experiences and path memory into the host map (docs/JOURNAL.md),\n"
-                      "with loop closures along each new experience wherever it matches older nodes; one journal\n"
-                      "per run, and a journal already merged is refused",
+                      "brings pod journals' new experiences and path memory into the host map (docs/JOURNAL.md),\n"
+                      "with loop closures along each new experience wherever it matches older nodes; the journals one\n"
+                      "after the other, in the order given (a fleet's night: many pods' journals at once). A journal\n"
+                      "already merged is refused, and the run stops there, unless --skip-merged",
                       {cli::required(cli::value("--map", "host.db", "the host map to merge into", o.map)),
                        cli::value("--calib", "calib.yml",
                                   "the pod camera, for a journal that records none (schema 1-2): loop closures along",
-                                  o.calib)},
+                                  o.calib),
+                       cli::flag("--skip-merged",
+                                 "a journal already merged is skipped, not refused (a run of many cut short, run again)",
+                                 o.skip_merged)},
                       nullptr, 0, 0},
-                     o, "JOURNAL", 1, 1);
+                     o, "JOURNAL...", 1, -1);
+}
+
+cli::Command ingest_command(Options& o) {
+  return with_inputs({"dub4-map ingest", "",
+                      "the first stage of build, for one log (docs/FLEET.md): VO, nodes, every cue's landmarks and\n"
+                      "patch mining into a new part map, without loop closures. Written under a temporary name and\n"
+                      "renamed when done; run again, it writes the same part",
+                      {cli::required(cli::value("--out", "PART.db", "the part map to write (replaced)", o.out)),
+                       dub4::host::cues_flag(o.cues)},
+                      nullptr, 0, 0},
+                     o, "LOG", 1, 1);
+}
+
+cli::Command close_command(Options& o) {
+  return with_inputs({"dub4-map close", "",
+                      "the second stage of build (docs/FLEET.md): brings the parts' experiences into the host map in\n"
+                      "the order given, each with its loop closures into the map before it. The parts' logs must be\n"
+                      "where ingest read them (their camera). An experience already in the map is skipped, so a close\n"
+                      "cut short can be run again",
+                      {cli::required(cli::value("--map", "host.db", "the host map (SQLite), created if missing", o.map)),
+                       vocab_flag(o)},
+                      nullptr, 0, 0},
+                     o, "PART.db...", 1, -1);
+}
+
+cli::Command dump_command(Options& o) {
+  return with_inputs({"dub4-map dump", "",
+                      "prints the map's canonical dump (mapstore/map_dump.h): every row of every table, BLOBs as\n"
+                      "length and hash, without the columns that record when and by which process a row was written;\n"
+                      "its last line is the hash of the rest. Two maps with the same dump are the same map",
+                      {cli::flag("--hash", "print only the hash line", o.json)},
+                      nullptr, 0, 0},
+                     o, "host.db", 1, 1);
+}
+
+int give_vocabulary(dub4::mapstore::MapDb& db, const std::string& map_path, const std::string& vocab, bool vocab_given) {
+  if (vocab == "none") return 0;
+  std::string what;
+  if (auto r = dub4::host::give_map_vocabulary(db, vocab, vocab_given, what); !r) {
+    std::fprintf(stderr, "dub4-map: %s (nothing built)\n", r.message.c_str());
+    return 1;
+  }
+  if (!what.empty()) std::printf("%s: %s\n", map_path.c_str(), what.c_str());
+  return 0;
+}
+
+int ingest(const std::string& log, const std::string& part, const bool (&cues)[dub4::kFeatureTypeCount]) {
+  const dub4::host::PngDecoder png;
+  dub4::host::BuildConfig config;  // as build: the pod's defaults, with --cues
+  std::copy(cues, cues + dub4::kPointCueCount, config.cues.enabled);
+  config.patches = cues[int(dub4::FeatureType::Patch)];
+  dub4::host::BuildSummary sum;
+  if (auto r = dub4::host::ingest_log(log, part, &png, sum, config); !r) {
+    std::fprintf(stderr, "dub4-map: %s (%s not written)\n", r.message.c_str(), part.c_str());
+    return 1;
+  }
+  std::printf("%s: %d nodes into %s\n", log.c_str(), sum.nodes, part.c_str());
+  return 0;
+}
+
+int close_map(const std::vector<std::string>& parts, const std::string& map_path, const std::string& vocab, bool vocab_given) {
+  dub4::mapstore::MapDb db;
+  if (auto r = db.open(map_path, true); !r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
+  if (int rc = give_vocabulary(db, map_path, vocab, vocab_given); rc) return rc;
+  const dub4::host::PngDecoder png;
+  dub4::host::CloseSummary sum;
+  const dub4::mapstore::Result r = dub4::host::close_parts(db, parts, &png, sum);
+  std::printf("%s: %d experiences closed in (%d nodes, %d loop closures, %d match attempts, %d whole-map sweeps), %d "
+              "already there\n",
+              map_path.c_str(), sum.experiences, sum.nodes, sum.closures, sum.match_attempts, sum.global_sweeps, sum.skipped);
+  if (!r) {
+    std::fprintf(stderr, "dub4-map: %s (that experience not written)\n", r.message.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+int dump(const std::string& path, bool hash_only) {
+  dub4::mapstore::MapDump d;
+  if (auto r = dub4::mapstore::dump_map(path, d); !r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
+  if (hash_only) {
+    const std::size_t last = d.text.rfind("hash ");
+    std::fputs(d.text.c_str() + last, stdout);
+  } else {
+    std::fwrite(d.text.data(), 1, d.text.size(), stdout);
+  }
+  return std::fflush(stdout) == 0 ? 0 : 1;
 }
 
 int build(const std::vector<std::string>& logs, const std::string& map_path, const bool (&cues)[dub4::kFeatureTypeCount],
@@ -148,14 +253,7 @@ int build(const std::vector<std::string>& logs, const std::string& map_path, con
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
-  if (vocab != "none") {
-    std::string what;
-    if (auto r = dub4::host::give_map_vocabulary(db, vocab, vocab_given, what); !r) {
-      std::fprintf(stderr, "dub4-map: %s (nothing built)\n", r.message.c_str());
-      return 1;
-    }
-    if (!what.empty()) std::printf("%s: %s\n", map_path.c_str(), what.c_str());
-  }
+  if (int rc = give_vocabulary(db, map_path, vocab, vocab_given); rc) return rc;
   const dub4::host::PngDecoder png;
   dub4::host::BuildConfig config;  // the pod's defaults (VoConfig{}, PointCueConfig{}), with --cues
   std::copy(cues, cues + dub4::kPointCueCount, config.cues.enabled);
@@ -405,7 +503,8 @@ int info(const std::string& path, bool json) {
   return 0;
 }
 
-int merge(const std::string& journal, const std::string& map_path, const std::string& calib_path) {
+int merge(const std::vector<std::string>& journals, const std::string& map_path, const std::string& calib_path,
+          bool skip_merged) {
   dub4::mapstore::MergeOptions options;
   dub4::StereoCalib calib;
   if (!calib_path.empty()) {
@@ -420,27 +519,33 @@ int merge(const std::string& journal, const std::string& map_path, const std::st
     std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
     return 1;
   }
-  dub4::host::Heartbeat beat("merge " + journal);  // the merge reports no progress of its own
-  const dub4::mapstore::MergeReport rep = dub4::mapstore::merge_journal(db, journal, options);
-  beat.stop(rep.ok() ? "done" : "failed");
-  if (!rep.ok()) {
-    std::fprintf(stderr, "dub4-map: merge: %s: %s\n", dub4::mapstore::merge_error_name(rep.error), rep.message.c_str());
-    return 1;
+  for (const std::string& journal : journals) {
+    dub4::host::Heartbeat beat("merge " + journal);  // the merge reports no progress of its own
+    const dub4::mapstore::MergeReport rep = dub4::mapstore::merge_journal(db, journal, options);
+    beat.stop(rep.ok() ? "done" : "failed");
+    if (!rep.ok() && skip_merged && rep.error == dub4::mapstore::MergeError::AlreadyMerged) {
+      std::printf("%s: already merged into %s, skipped\n", journal.c_str(), map_path.c_str());
+      continue;
+    }
+    if (!rep.ok()) {
+      std::fprintf(stderr, "dub4-map: merge: %s: %s\n", dub4::mapstore::merge_error_name(rep.error), rep.message.c_str());
+      return 1;
+    }
+    std::printf("%s: journal %s (pod %s, map revision %llu): %d experiences, %d nodes, %lld landmarks, %d loop closures, "
+                "%d path edges merged into %s",
+                journal.c_str(), rep.uuid.c_str(), rep.pod_id.c_str(), (unsigned long long)rep.map_revision, rep.experiences,
+                rep.nodes, rep.landmarks, rep.loop_closures, rep.path_edges, map_path.c_str());
+    if (rep.already_present) std::printf(" (%d experiences were already there from an interrupted merge)", rep.already_present);
+    if (rep.path_edges_skipped)  // edges into experiences the pod could not write (e.g. its flash was full)
+      std::printf("; %d path edges skipped, %d bridges over them", rep.path_edges_skipped, rep.path_bridges);
+    std::printf("\n");
+    if (rep.closures_searched)
+      std::printf("%s: %d loop closures along the new experiences (%d node matches tried), besides their anchor and resume "
+                  "links\n",
+                  journal.c_str(), rep.closures_along, rep.closure_attempts);
+    else
+      std::printf("%s: %s\n", journal.c_str(), rep.closures_note.c_str());
   }
-  std::printf("%s: journal %s (pod %s, map revision %llu): %d experiences, %d nodes, %lld landmarks, %d loop closures, "
-              "%d path edges merged into %s",
-              journal.c_str(), rep.uuid.c_str(), rep.pod_id.c_str(), (unsigned long long)rep.map_revision, rep.experiences,
-              rep.nodes, rep.landmarks, rep.loop_closures, rep.path_edges, map_path.c_str());
-  if (rep.already_present) std::printf(" (%d experiences were already there from an interrupted merge)", rep.already_present);
-  if (rep.path_edges_skipped)  // edges into experiences the pod could not write (e.g. its flash was full)
-    std::printf("; %d path edges skipped, %d bridges over them", rep.path_edges_skipped, rep.path_bridges);
-  std::printf("\n");
-  if (rep.closures_searched)
-    std::printf("%s: %d loop closures along the new experiences (%d node matches tried), besides their anchor and resume "
-                "links\n",
-                journal.c_str(), rep.closures_along, rep.closure_attempts);
-  else
-    std::printf("%s: %s\n", journal.c_str(), rep.closures_note.c_str());
   return 0;
 }
 
@@ -451,7 +556,8 @@ int usage_error(const std::string& what, const cli::Command* c = nullptr) { retu
 static int program_main(int argc, char** argv) {
   Options o;
   const cli::Command commands[] = {build_command(o), export_command(o), info_command(o), verify_command(o),
-                                   merge_command(o), vocab_command(o)};
+                                   merge_command(o), vocab_command(o), ingest_command(o), close_command(o),
+                                   dump_command(o)};
   const std::string name = argc > 1 ? argv[1] : "";
   if (name == "--help" || name == "-h") {
     std::vector<const cli::Command*> all;
@@ -474,7 +580,10 @@ static int program_main(int argc, char** argv) {
   if (name == "vocab") return vocab(o.inputs, o.out, o.train, o.max_descriptors);
   if (name == "export") return export_map(o.inputs[0], o.out);
   if (name == "info") return info(o.inputs[0], o.json);
-  if (name == "merge") return merge(o.inputs[0], o.map, o.calib);
+  if (name == "merge") return merge(o.inputs, o.map, o.calib, o.skip_merged);
+  if (name == "ingest") return ingest(o.inputs[0], o.out, o.cues);
+  if (name == "close") return close_map(o.inputs, o.map, o.vocab, o.vocab_given);
+  if (name == "dump") return dump(o.inputs[0], o.json);
   const std::string& path = o.inputs[0];  // verify
   if (is_bundle(path)) return bundle_info(path, false, true);
   if (is_vocabulary(path)) return vocabulary_info(path, false, true);

@@ -10,6 +10,7 @@ add_library(dub4_host
   build_with_progress.cpp
   cue_list.cpp
   vocab_stage.cpp
+  fleet_stages.cpp
 )
 target_include_directories(dub4_host PUBLIC ${PROJECT_SOURCE_DIR})
 # The place-recognition vocabulary the repository ships (docs/PLACE_RECOGNITION.md): host tools' default.

@@ -12,7 +12,9 @@ mapstore::Result build_experience_with_progress(mapstore::MapDb& db, const std::
   ProgressReporter vo("build " + log_dir + ": VO", "frames");
   std::unique_ptr<ProgressReporter> patches;
   std::unique_ptr<Heartbeat> closures;
-  const auto start_closures = [&] { closures = std::make_unique<Heartbeat>("build " + log_dir + ": loop closures"); };
+  const auto start_closures = [&] {
+    if (config.closures) closures = std::make_unique<Heartbeat>("build " + log_dir + ": loop closures");
+  };
   const auto report = [&](const char* stage, int done, int total) {
     if (std::string(stage) == "patches") {  // patch mining, after the frames, before the closures
       if (!patches) patches = std::make_unique<ProgressReporter>("build " + log_dir + ": patch mining", "places");

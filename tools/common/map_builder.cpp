@@ -118,16 +118,23 @@ mapstore::Result build_experience(mapstore::MapDb& db, const std::string& dir, c
   if (config.patches)
     if (auto res = mine_patches(db, src, T_exp_frame, stage_nodes, config.patch, progress, sum.patches); !res)
       return fail(res);
+  if (config.closures)
+    if (auto res = add_closures(db, before, nodes, c, sum); !res) return fail(res);
+  if (auto res = db.commit_experience(); !res) return res;
+  sum.nodes = int(nodes.size());
+  return {};
+}
+
+mapstore::Result add_closures(mapstore::MapDb& db, const mapstore::GraphArrays& before,
+                              const std::vector<mapstore::NewNode>& nodes, const StereoCalib& c, BuildSummary& sum) {
   std::vector<mapstore::Closure> closures;
   mapstore::ClosureStats stats;
   if (auto res = mapstore::find_closures(db, before, nodes, left_camera(c), c.width, c.height, mapstore::ClosureConfig{},
                                          closures, stats);
       !res)
-    return fail(res);
+    return res;
   for (const auto& cl : closures)
-    if (auto res = db.add_edge(cl.src, cl.dst, EdgeKind::LoopClosure, cl.T_src_dst, cl.covariance); !res) return fail(res);
-  if (auto res = db.commit_experience(); !res) return res;
-  sum.nodes = int(nodes.size());
+    if (auto res = db.add_edge(cl.src, cl.dst, EdgeKind::LoopClosure, cl.T_src_dst, cl.covariance); !res) return res;
   sum.closures = int(closures.size());
   sum.match_attempts = stats.attempts;
   sum.global_sweeps = stats.global_sweeps;

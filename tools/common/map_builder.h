@@ -9,6 +9,7 @@
 #include "core/camera/stereo_calib.h"
 #include "core/localise/point_cues.h"
 #include "core/vo/visual_odometry.h"
+#include "mapstore/closure_finder.h"
 #include "mapstore/map_db.h"
 #include "tools/common/patch_stage.h"
 
@@ -49,7 +50,16 @@ struct BuildConfig {
   // needs one odometry edge to localise along) and half the frame pairs.
   int min_nodes = 2;
   double min_tracked_fraction = 0.5;
+  // Loop closures into the map the experience joins. false: `dub4-map ingest` (a part map holds one
+  // log; `dub4-map close` finds them when it brings the part into the host map, with add_closures).
+  bool closures = true;
 };
+
+// The loop closures of an experience's new nodes into the map it joins (`before`: that map's graph
+// without them), written as LoopClosure edges inside the open experience transaction. The one
+// implementation of the step for `dub4-map build` and `dub4-map close`.
+mapstore::Result add_closures(mapstore::MapDb& db, const mapstore::GraphArrays& before,
+                              const std::vector<mapstore::NewNode>& nodes, const StereoCalib& calib, BuildSummary& summary);
 
 // Appends `log_dir` as one experience. On any error nothing of it is written.
 mapstore::Result build_experience(mapstore::MapDb& db, const std::string& log_dir, const PngDecoder* png,

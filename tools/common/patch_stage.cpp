@@ -8,7 +8,18 @@
 #include <memory>
 #include <thread>
 
+#include <sched.h>
+
 namespace dub4::host {
+
+// The CPUs this process may run on: its affinity mask (taskset, a Slurm task's CPUs, a cpuset), not
+// every CPU of the machine; hardware_concurrency() where the mask cannot be read.
+int usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+  return std::max(1, int(std::thread::hardware_concurrency()));
+}
 
 namespace {
 
@@ -44,7 +55,7 @@ mapstore::Result mine_patches(mapstore::MapDb& db, hal::RectifyingSource& src, c
     if (d - last >= cfg.place_spacing_m) places.push_back(int(k)), last = d;
   }
   const double reach = cfg.mining.alias_m + 0.5;
-  const int threads = std::max(1, cfg.threads > 0 ? cfg.threads : int(std::thread::hardware_concurrency()));
+  const int threads = std::max(1, cfg.threads > 0 ? cfg.threads : usable_cpus());
   std::vector<std::unique_ptr<PatchMiner>> miners;
   for (int t = 0; t < threads; ++t) miners.push_back(std::make_unique<PatchMiner>(c, cfg.mining));
   AcfExtractor acf(c.width, c.height);

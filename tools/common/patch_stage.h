@@ -16,11 +16,14 @@
 
 namespace dub4::host {
 
+// The CPUs this process may run on (its affinity mask: taskset, a Slurm task's CPUs), at least 1.
+int usable_cpus();
+
 struct PatchStageConfig {
   double place_spacing_m = 10;
   double elsewhere_m = 20;  // negatives come from frames about this far from the place
   MiningConfig mining;
-  int threads = 0;          // 0: the machine's cores
+  int threads = 0;          // 0: the CPUs this process may use (usable_cpus)
 };
 
 struct PatchStageSummary {
