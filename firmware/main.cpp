@@ -50,7 +50,7 @@ static int program_main(int argc, char** argv) {
   }
   dub4::pod::RunSummary summary;
   const int rc = dub4::pod::run_pod(o, summary);
-  if (rc == 0) dub4::pod::print_run_summary(summary, json);
+  if (rc == 0 || rc == 4) dub4::pod::print_run_summary(summary, json);  // 4: the run ended at bad frames
   return rc;
 }
 

@@ -5,12 +5,16 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <signal.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <mutex>
 
 #include "core/common/crc32.h"
 
@@ -67,7 +71,55 @@ bool finite_edge(const GraphEdge& e) {
   return std::isfinite(n) && std::fabs(n - 1.f) < 1e-3f;
 }
 
+struct sigaction g_previous_sigbus {};
+std::atomic<bool> g_sigbus_installed{false};
+
+// A SIGBUS inside an armed guard's mapping (the file shrank under it) jumps back to the guard; any
+// other gets what it would have got without this handler.
+void on_sigbus(int sig, siginfo_t* info, void* context) {
+  detail::MappingGuard& g = detail::mapping_guard();
+  const auto* a = static_cast<const std::uint8_t*>(info->si_addr);
+  if (g.armed && a >= g.lo && a < g.hi) {
+    g.armed = 0;
+    g.fault_address = a;
+    siglongjmp(g.env, 1);
+  }
+  if ((g_previous_sigbus.sa_flags & SA_SIGINFO) && g_previous_sigbus.sa_sigaction) {
+    g_previous_sigbus.sa_sigaction(sig, info, context);
+    return;
+  }
+  if (!(g_previous_sigbus.sa_flags & SA_SIGINFO) && g_previous_sigbus.sa_handler != SIG_DFL &&
+      g_previous_sigbus.sa_handler != SIG_IGN) {
+    g_previous_sigbus.sa_handler(sig);
+    return;
+  }
+  // The default (an ignored SIGBUS from a fault cannot be ignored either): returning re-runs the
+  // faulting access, which now ends the process as it would have without us.
+  ::signal(sig, SIG_DFL);
+}
+
 }  // namespace
+
+namespace detail {
+MappingGuard& mapping_guard() {
+  static thread_local MappingGuard g;  // trivially constructed: safe to reach from the signal handler
+  return g;
+}
+
+bool install_mapping_fault_handler() {
+  if (g_sigbus_installed.load()) return true;
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  if (g_sigbus_installed.load()) return true;
+  struct sigaction sa {};
+  sa.sa_sigaction = &on_sigbus;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_SIGINFO | SA_NODEFER;  // NODEFER: the jump out leaves SIGBUS unblocked
+  if (::sigaction(SIGBUS, &sa, &g_previous_sigbus) != 0) return false;
+  g_sigbus_installed.store(true);
+  return true;
+}
+}  // namespace detail
 
 const char* bundle_error_name(BundleError e) {
   switch (e) {
@@ -87,6 +139,7 @@ const char* bundle_error_name(BundleError e) {
 
 MapBundle::MapBundle(const BundleCapacity& c)
     : cap_(c),
+      bad_records_(kBadRecordMemory),
       landmarks_(std::size_t(c.cache_nodes) * c.max_landmarks_per_node),
       slots_(c.cache_nodes),
       index_(c.cache_nodes),
@@ -129,6 +182,49 @@ void MapBundle::close() {
   bank_index_.clear();
   for (BankSlot& s : bank_slots_) s.used = false;
   header_ = bundle::Header{};
+  bad_records_.clear();
+  damaged_ = false;
+  damage_ = BundleStatus{};
+  map_offset_ = 0;
+}
+
+void MapBundle::note_record_fault(std::uint32_t node, const BundleStatus& fault) {
+  ++record_faults_;
+  // Content that failed a check fails it again: remembered, never read again. A failed read may not.
+  if ((fault.error == BundleError::Checksum || fault.error == BundleError::Corrupt) && !known_bad(node) &&
+      bad_records_.size() < bad_records_.capacity())
+    bad_records_.push_back(node);
+  if (sink_) sink_(sink_ctx_, node, fault);
+}
+
+bool MapBundle::known_bad(std::uint32_t node) const {
+  for (std::uint32_t b : bad_records_)
+    if (b == node) return true;
+  return false;
+}
+
+void MapBundle::note_mapping_fault(const void* address) {
+  const std::uint64_t offset = map_offset_ + std::uint64_t(static_cast<const std::uint8_t*>(address) - static_cast<const std::uint8_t*>(map_));
+  const bundle::Header& h = header_;
+  const char* section = offset < h.graph_offset ? "node table" : offset < h.path_offset ? "graph" : offset < h.place_offset ? "path memory" : "place recognition";
+  struct stat st {};
+  const long long now = ::fstat(fd_, &st) == 0 ? (long long)st.st_size : -1;
+  damaged_ = true;
+  damage_ = status(BundleError::Truncated,
+                   "SIGBUS reading the mapped bundle at file offset %llu (%s): the file shrank under the pod (%lld bytes, "
+                   "%llu at open); the map is unusable until restart",
+                   (unsigned long long)offset, section, now, (unsigned long long)h.file_bytes);
+}
+
+bool MapBundle::file_shrank() {
+  struct stat st {};
+  if (::fstat(fd_, &st) == 0 && std::uint64_t(st.st_size) >= header_.file_bytes) return false;
+  damaged_ = true;
+  damage_ = status(BundleError::Truncated,
+                   "the bundle file shrank under the pod (%lld bytes, %llu at open): it must be replaced by rename, never "
+                   "rewritten in place; the map is unusable until restart",
+                   (long long)st.st_size, (unsigned long long)header_.file_bytes);
+  return true;
 }
 
 BundleStatus MapBundle::read_at(std::uint64_t offset, void* dst, std::size_t n) const {
@@ -145,6 +241,7 @@ BundleStatus MapBundle::read_at(std::uint64_t offset, void* dst, std::size_t n) 
 
 BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash) {
   close();
+  detail::install_mapping_fault_handler();  // if it cannot be, a shrinking file still ends the process, as before
   fd_ = ::open(path, O_RDONLY | O_CLOEXEC);
   if (fd_ < 0) return status(BundleError::Io, "%s: cannot open: %s", path, std::strerror(errno));
   const auto fail = [&](BundleStatus s) {
@@ -209,6 +306,7 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
   const std::uint64_t page = std::uint64_t(::sysconf(_SC_PAGESIZE));
   const std::uint64_t base = h.node_table_offset / page * page;
   map_bytes_ = std::size_t(size - base);
+  map_offset_ = base;
   map_ = ::mmap(nullptr, map_bytes_, PROT_READ, MAP_PRIVATE, fd_, off_t(base));
   if (map_ == MAP_FAILED) {
     map_ = nullptr;
@@ -300,7 +398,9 @@ const CachedNode* MapBundle::node(std::uint32_t index) const {
 
 BundleStatus MapBundle::read_record(std::uint32_t n) {
   const bundle::NodeEntry& e = table_[n];
-  if (auto st = read_at(e.record_offset, record_.data(), e.record_bytes); !st) return st;
+  if (auto st = read_at(e.record_offset, record_.data(), e.record_bytes); !st)
+    return status(st.error, "node %u: record (%u bytes at %llu): %s", n, e.record_bytes, (unsigned long long)e.record_offset,
+                  st.message);
   if (crc32(record_.data(), e.record_bytes) != e.record_crc) return status(BundleError::Checksum, "node %u: record checksum mismatch", n);
   return {};
 }
@@ -413,6 +513,7 @@ BundleStatus MapBundle::verify_records() {
 BundleStatus MapBundle::prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_robot_seed, double radius_m,
                                  IVector<NodePose>* region) {
   if (!is_open()) return status(BundleError::NotOpen, "prefetch with no map open");
+  if (damaged_ || file_shrank()) return damage_;
   IVector<NodePose>& out = region ? *region : region_;
   // Graph pages the search touched stay resident until dropped; dropping them now and then keeps
   // residency to the neighbourhood of the robot however far it drives (they fault back in from the
@@ -426,8 +527,10 @@ BundleStatus MapBundle::prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_
       slots_[e->slot].last_used = clock_;
       continue;
     }
+    if (known_bad(np.node)) continue;  // reported when found
     std::uint32_t slot = 0;
     if (BundleStatus s = load(np.node, slot); !s) {
+      if (s.error != BundleError::Capacity) note_record_fault(np.node, s);
       if (result.ok()) result = s;  // the first problem is reported; the rest of the region still loads
       if (s.error == BundleError::Capacity || s.error == BundleError::Io) break;
     }
@@ -442,7 +545,9 @@ BundleStatus MapBundle::prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_
       bank_slots_[bank_index_[at].slot].last_used = clock_;
       continue;
     }
+    if (known_bad(c->patch_place)) continue;
     if (BundleStatus s = load_bank(c->patch_place, np.node); !s) {
+      if (s.error != BundleError::Capacity) note_record_fault(c->patch_place, s);
       if (result.ok()) result = s;
       if (s.error == BundleError::Capacity || s.error == BundleError::Io) break;
     }

@@ -9,6 +9,16 @@
 // and checked at open; place_recognition() hands out views into the mapping, no copies.
 // After open(), prefetch()/node()/place_recognition() never allocate. Not thread-safe: prefetch between localisation
 // rounds; workers may read cached nodes concurrently while nothing is being prefetched.
+//
+// Map updates (docs/HARDENING.md, "The map update protocol"): a new bundle is written to a new file
+// (dub4-map export: PATH.partial), fsynced, verified and renamed over the old name. The pod keeps its
+// descriptor and mapping of the old inode, whole until it closes it, and opens the new map at its next
+// start. A file truncated or rewritten in place breaks the mapping (SIGBUS): prefetch() checks the
+// file's size, and every read of the mapping runs in guarded(), so the pod sees a damaged bundle with
+// a named fault instead of a signal.
+#include <setjmp.h>
+
+#include <csignal>
 #include <cstddef>
 #include <cstdint>
 
@@ -50,6 +60,27 @@ struct PagingCounters {
   int last_errno = 0;                  // of the last failure
 };
 
+// Called on the prefetching thread for each node record (or place's patch bank) that fails its
+// checks or cannot be read: once per record found corrupt (MapBundle remembers it and does not read it
+// again), once per failed read otherwise. `fault.message` names the node and the check.
+using RecordFaultSink = void (*)(void* ctx, std::uint32_t node, const BundleStatus& fault);
+constexpr std::uint32_t kBadRecordMemory = 256;  // corrupt records remembered, so as not to read them again
+
+namespace detail {
+// The thread's guarded read of a mapping (MapBundle::guarded): where a SIGBUS inside it jumps back to.
+struct MappingGuard {
+  sigjmp_buf env;
+  const std::uint8_t* lo = nullptr;
+  const std::uint8_t* hi = nullptr;
+  const void* fault_address = nullptr;
+  volatile std::sig_atomic_t armed = 0;
+};
+MappingGuard& mapping_guard();  // this thread's
+// Installs the process's SIGBUS handler once: a fault inside an armed guard's range jumps back to it;
+// any other SIGBUS gets the previous disposition (the default: the process dies as before).
+bool install_mapping_fault_handler();
+}  // namespace detail
+
 struct CachedNode {
   std::uint32_t node = 0;
   std::uint32_t count = 0;  // point landmarks
@@ -90,6 +121,23 @@ class MapBundle {
   // stays absent).
   BundleStatus prefetch(std::uint32_t seed, const Eigen::Isometry3d& T_robot_seed, double radius_m,
                         IVector<NodePose>* region = nullptr);
+  // Node records found bad (kBadRecordMemory of them are remembered and never read again; the
+  // rest are read and reported again). The sink (nullable) hears of each one as it is found.
+  void set_record_fault_sink(RecordFaultSink sink, void* ctx) { sink_ = sink, sink_ctx_ = ctx; }
+  std::uint64_t record_faults() const { return record_faults_; }
+
+  // The mapped file can shrink under the pod (a map update that truncates or rewrites the file in
+  // place instead of replacing it by rename, docs/HARDENING.md): reading a page past the new end
+  // raises SIGBUS. Every read of the mapping on the pod goes through guarded(f): f runs, and a SIGBUS
+  // in the mapping inside it ends f there (no destructors run: f must hold no lock and own no
+  // resource) and marks the bundle damaged, naming the section and offset; false then. prefetch()
+  // also compares the file's size with the header's (fstat) first. A damaged bundle stays so until
+  // close(): prefetch() returns damage() and guarded() runs nothing.
+  template <class F>
+  bool guarded(F&& f);
+  bool damaged() const { return damaged_; }
+  const BundleStatus& damage() const { return damage_; }
+
   // Reads and checks every node record (host tools' verify; empties the cache).
   BundleStatus verify_records();
   // A cached node, or nullptr.
@@ -120,7 +168,19 @@ class MapBundle {
   std::size_t index_position(std::uint32_t node) const;  // in index_, sorted by node
   const IndexEntry* cached(std::uint32_t node) const;
 
+  void note_record_fault(std::uint32_t node, const BundleStatus& fault);
+  bool known_bad(std::uint32_t node) const;
+  void note_mapping_fault(const void* address);
+  bool file_shrank();
+
   BundleCapacity cap_;
+  RecordFaultSink sink_ = nullptr;
+  void* sink_ctx_ = nullptr;
+  std::uint64_t record_faults_ = 0;
+  BoundedVector<std::uint32_t> bad_records_;  // records found corrupt: not read again
+  bool damaged_ = false;
+  BundleStatus damage_;
+  std::uint64_t map_offset_ = 0;  // file offset of the mapping's first byte
   int fd_ = -1;
   void* map_ = nullptr;
   std::size_t map_bytes_ = 0;
@@ -158,5 +218,25 @@ class MapBundle {
   std::uint64_t clock_ = 0;
   PagingCounters paging_;
 };
+
+template <class F>
+bool MapBundle::guarded(F&& f) {
+  if (damaged_) return false;
+  detail::MappingGuard& g = detail::mapping_guard();
+  if (!map_ || g.armed) {  // nothing mapped; or nested: the outer guard catches
+    f();
+    return true;
+  }
+  g.lo = static_cast<const std::uint8_t*>(map_);
+  g.hi = g.lo + map_bytes_;
+  if (sigsetjmp(g.env, 0) != 0) {  // SA_NODEFER: the signal mask needs no restoring
+    note_mapping_fault(g.fault_address);
+    return false;
+  }
+  g.armed = 1;
+  f();
+  g.armed = 0;
+  return true;
+}
 
 }  // namespace dub4::mapstore

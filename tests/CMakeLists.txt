@@ -133,7 +133,8 @@ dub4_test(test_place_recognition localise/test_place_recognition.cpp)
 target_link_libraries(test_place_recognition PRIVATE dub4_runtime dub4_core)
 target_include_directories(test_place_recognition PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo ${CMAKE_CURRENT_SOURCE_DIR}/graph)
 
-dub4_test(test_pod pod/test_pod_runtime.cpp pod/test_pod_can_decode.cpp)
+dub4_test(test_pod pod/test_pod_runtime.cpp pod/test_pod_can_decode.cpp pod/test_pod_bad_frames.cpp
+          pod/test_pod_map_faults.cpp)
 target_link_libraries(test_pod PRIVATE dub4_pod dub4_host dub4_sim dub4_mapstore)
 target_include_directories(test_pod PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/vo)
 # The pod with its journal on, every thread's allocations counted: its own binary, as alloc_counter.h

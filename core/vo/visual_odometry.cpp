@@ -74,6 +74,13 @@ void VisualOdometry::reset() {
   key_inliers_ = 0;
 }
 
+void VisualOdometry::skip(const Eigen::Isometry3d& T_k_km1) {
+  if (!have_prev_) return;
+  T_prev_key_ = T_k_km1 * T_prev_key_;  // the missing frame, as the guess places it, seen from the keyframe
+  velocity_ = T_k_km1;                  // the next frame's prior: one more such step
+  since_node_ += T_k_km1.translation().norm();
+}
+
 ConstImageU8 VisualOdometry::to_gray(ConstImageU8 img, std::vector<std::uint8_t>& buf) const {
   if (img.channels == 1) return img;
   ImageU8 g = make_view(buf.data(), img.width, img.height, 1);

@@ -90,6 +90,12 @@ class VisualOdometry {
   // left/right: width x height, 1 (gray) or 3 (RGB) channels, as the calib says.
   VoResult process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index);
   void reset();  // forget the previous frame (e.g. after a gap in the stream)
+  // A frame of the stream is missing (the camera delivered one that could not be read): the robot is
+  // assumed to have moved by T_k_km1 over it (the caller's constant-velocity guess). The next frame is
+  // matched against the keyframe with that motion added to its prior, and its T_k_km1 is relative to
+  // where the guess put the missing frame, so a chain of VO motions stays exact across the gap.
+  // Nothing to do before the first frame.
+  void skip(const Eigen::Isometry3d& T_k_km1);
   VoFrameView last_frame() const;
 
  private:

@@ -372,6 +372,9 @@ const std::array kParams = {
           {0, 1000}, "VO failing this long makes the pose a guess: LOST, and only place recognition can find the pod again, seconds (0: never)"},
     Param{"pipeline.cue_thread", [](C c) -> FieldRef { return &c.pipeline.cue_thread; }, "true", {},
           "extract the invariant cues on a thread of their own while VO runs (same output, less latency)"},
+    Param{"pipeline.max_consecutive_bad_frames", [](C c) -> FieldRef { return &c.pipeline.max_consecutive_bad_frames; },
+          "32", {0, 1000000},
+          "camera frames that cannot be read (truncated, empty, garbage, wrong size) are skipped and coasted over; this many in a row stop the pod with an error (0: never)"},
 
     // Map bundle (mapstore/map_bundle.h).
     Param{"map.path", [](C c) -> FieldRef { return &c.map.path; }, "", {}, "pod map bundle file; empty: not set",

@@ -338,6 +338,8 @@ pipeline:
   lost_after_blind_s: 1
   # extract the invariant cues on a thread of their own while VO runs (same output, less latency). true|false
   cue_thread: true
+  # camera frames that cannot be read (truncated, empty, garbage, wrong size) are skipped and coasted over; this many in a row stop the pod with an error (0: never). [0, 1000000]
+  max_consecutive_bad_frames: 32
 
 map:
   # pod map bundle file; empty: not set

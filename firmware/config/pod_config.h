@@ -51,6 +51,8 @@ struct PipelineSettings {
   double coast_sigma_deg = pipeline::PipelineConfig{}.coast_sigma_deg;
   bool cue_thread = pipeline::PipelineConfig{}.cue_thread;
   double lost_after_blind_s = pipeline::PipelineConfig{}.lost_after_blind_s;
+  // Unreadable camera frames in a row before the pod stops (firmware/pod/pod_runtime.h); 0: never.
+  int max_consecutive_bad_frames = 32;
   pipeline::PatchCueConfig patches;  // the patch cue's switch and ACF parameters (cues.patch.*)
 };
 

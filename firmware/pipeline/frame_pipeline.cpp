@@ -111,17 +111,10 @@ bool FramePipeline::start(std::int64_t node) {
   return true;
 }
 
-const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
-                                          const runtime::FrameClock& clock, runtime::Clock::time_point t_in) {
-  const bool parallel = cue_thread_.joinable();
-  if (parallel) {  // the invariant cues need only the pair: they run while VO does
-    job_left_ = left;
-    job_right_ = right;
-    go_.release();
-  }
-  out_.vo = vo_.process(left, right, frame_index);
-  // The motion the localiser carries its prior with. VO's when it worked; when it failed, coast on a
-  // constant-velocity model (the last good motion) whose uncertainty grows with every such frame.
+// The motion the localiser carries its prior with. VO's when it worked; when it failed (or the frame
+// could not be read: VoStatus::BadInput), coast on a constant-velocity model (the last good motion)
+// whose uncertainty grows with every such frame.
+void FramePipeline::carry_motion() {
   out_.constant_velocity = false;
   blind_frames_ = out_.vo.status == VoStatus::Ok || out_.vo.status == VoStatus::FirstFrame ? 0 : blind_frames_ + 1;
   if (out_.vo.status == VoStatus::Ok) {
@@ -141,6 +134,52 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
     out_.motion.setIdentity();  // the first frame (or after a restart): nothing has moved yet
     out_.motion_cov.setZero();
   }
+}
+
+void FramePipeline::lose_when_blind(const runtime::FrameClock& clock) {
+  const double rate = clock.period_s() > 0 ? 1.0 / clock.period_s() : 16.0;
+  if (cfg_.lost_after_blind_s > 0 && blind_frames_ >= int(std::ceil(cfg_.lost_after_blind_s * rate)) && loc_->has_prior() &&
+      loc_->has_place_recognition())
+    loc_->lose();  // without place recognition the guess is all there is: keep coasting on it
+}
+
+const FrameOutput& FramePipeline::coast(std::uint64_t frame_index, const runtime::FrameClock& clock) {
+  out_.vo = VoResult{};
+  out_.vo.status = VoStatus::BadInput;  // no image: VO did not run, the frame starts no map node
+  carry_motion();
+  vo_.skip(out_.motion);  // the next frame is matched across the gap, relative to where the guess put this one
+  out_.map_fault = false;
+  out_.loc = runtime::FrameLocalisation{};
+  if (!loc_) return out_;
+  if (bundle_.damaged()) {
+    map_lost();
+    return out_;
+  }
+  out_.node_before = loc_->current_node();
+  out_.T_before = loc_->T_node_robot() * out_.motion.inverse();
+  out_.cov_before = propagate_pose_covariance(loc_->covariance(), out_.motion, out_.motion_cov);
+  lose_when_blind(clock);
+  // The graph search reads the mapped bundle: guarded (MapBundle::guarded), as in process().
+  if (!bundle_.guarded([&] { out_.loc = runner_->coast(out_.motion, out_.motion_cov, frame_index); })) map_lost();
+  return out_;
+}
+
+void FramePipeline::map_lost() {
+  out_.map_fault = true;
+  out_.loc = runtime::FrameLocalisation{};
+  map_problem_ = bundle_.damage();
+}
+
+const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
+                                          const runtime::FrameClock& clock, runtime::Clock::time_point t_in) {
+  const bool parallel = cue_thread_.joinable();
+  if (parallel) {  // the invariant cues need only the pair: they run while VO does
+    job_left_ = left;
+    job_right_ = right;
+    go_.release();
+  }
+  out_.vo = vo_.process(left, right, frame_index);
+  carry_motion();
   out_.map_fault = false;
   if (parallel) {
     if (!invariant_on_thread_) cues_.extract_invariant(left, right);  // inactive cues: nothing to do
@@ -152,6 +191,10 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
     compute_acf(left);
   }
   if (!loc_) return out_;
+  if (bundle_.damaged()) {
+    map_lost();
+    return out_;
+  }
   const CueFrameView f = cues_.view();
   int extra_cues = 0;
   for (int t = 1; t < kPointCueCount; ++t) extra_cues += cues_.active(FeatureType(t)) ? 1 : 0;
@@ -165,22 +208,27 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
       map_problem_ = st;
     }
   };
-  const double rate = clock.period_s() > 0 ? 1.0 / clock.period_s() : 16.0;
-  if (cfg_.lost_after_blind_s > 0 && blind_frames_ >= int(std::ceil(cfg_.lost_after_blind_s * rate)) && loc_->has_prior() &&
-      loc_->has_place_recognition())
-    loc_->lose();  // without place recognition the guess is all there is: keep coasting on it
-  // Place recognition first (no pose yet, or lost): the places it recognises are loaded with the region.
-  const int n_places = loc_->recognise(f.live, f.count);
-  if (loc_->has_prior())
-    note(bundle_.prefetch(out_.node_before, out_.T_before.inverse(), cfg_.localiser.search_radius_m + cfg_.prefetch_margin_m));
-  for (int k = 0; k < n_places; ++k)  // each place alone: a region of radius 0
-    note(bundle_.prefetch(loc_->place_candidates()[k], Eigen::Isometry3d::Identity(), 0.0));
-  loc_->set_live_acf(acf_view_);
-  out_.loc = runner_->process(out_.motion, out_.motion_cov, f.live, f.count, frame_index,
-                              clock.localisation(t_in, out_.vo.features, extra_cues,
-                                                 f.count - cues_.count(FeatureType::BriefGray), patches_on_,
-                                                 loc_->last_query_descriptors()),
-                              clock);
+  lose_when_blind(clock);
+  // Everything that reads the mapped bundle (place recognition's vocabulary and index, the prefetch's
+  // node table, the localiser's graph search) runs guarded: if the file shrinks under the pod, the
+  // SIGBUS ends this frame's map work and the bundle is damaged (MapBundle::guarded); the attempts on
+  // the workers read only the cache. prefetch() finds most shrinks first, by the file's size.
+  const bool read = bundle_.guarded([&] {
+    // Place recognition first (no pose yet, or lost): the places it recognises are loaded with the region.
+    const int n_places = loc_->recognise(f.live, f.count);
+    if (loc_->has_prior())
+      note(bundle_.prefetch(out_.node_before, out_.T_before.inverse(), cfg_.localiser.search_radius_m + cfg_.prefetch_margin_m));
+    for (int k = 0; k < n_places; ++k)  // each place alone: a region of radius 0
+      note(bundle_.prefetch(loc_->place_candidates()[k], Eigen::Isometry3d::Identity(), 0.0));
+    if (bundle_.damaged()) return;
+    loc_->set_live_acf(acf_view_);
+    out_.loc = runner_->process(out_.motion, out_.motion_cov, f.live, f.count, frame_index,
+                                clock.localisation(t_in, out_.vo.features, extra_cues,
+                                                   f.count - cues_.count(FeatureType::BriefGray), patches_on_,
+                                                   loc_->last_query_descriptors()),
+                                clock);
+  });
+  if (!read || bundle_.damaged()) map_lost();
   return out_;
 }
 

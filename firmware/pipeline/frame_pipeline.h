@@ -59,7 +59,7 @@ struct FrameOutput {
   std::uint32_t node_before = 0;                               // localiser's node before this frame
   Eigen::Isometry3d T_before = Eigen::Isometry3d::Identity();  // its prior pose at this frame
   Eigen::Matrix<double, 6, 6> cov_before = Eigen::Matrix<double, 6, 6>::Zero();  // that prior's covariance
-  bool map_fault = false;                                      // a node record was bad or I/O failed
+  bool map_fault = false;                                      // a node record was bad, I/O failed or the map was lost
 };
 
 class FramePipeline {
@@ -85,6 +85,11 @@ class FramePipeline {
   // t_in: when the frame came in (the wall clock's reference; ignored by the virtual clock).
   const FrameOutput& process(ConstImageU8 left, ConstImageU8 right, std::uint64_t frame_index,
                              const runtime::FrameClock& clock, runtime::Clock::time_point t_in);
+  // A frame the camera delivered but that could not be read (truncated, empty, garbage, wrong size):
+  // no VO, no cues, no attempts. The pose coasts over it on the constant-velocity model as when VO
+  // fails (it counts towards lost_after_blind_s), and VO is told of the gap (VisualOdometry::skip), so
+  // the next frame's VO motion is relative to where the guess put this one. vo.status is BadInput.
+  const FrameOutput& coast(std::uint64_t frame_index, const runtime::FrameClock& clock);
   // This frame's features of every cue, with their stereo landmarks (what a map node would keep).
   CueFrameView features() const { return cues_.view(); }
   const PointCues& cues() const { return cues_; }
@@ -93,12 +98,18 @@ class FramePipeline {
   mapstore::MapBundle& bundle() { return bundle_; }
   Localiser& localiser() { return *loc_; }
   const mapstore::BundleStatus& last_map_problem() const { return map_problem_; }
+  // The bundle file shrank under the pod (MapBundle::damaged): from that frame on, nothing reads the
+  // map; frames still run VO, and FrameOutput::loc is left empty (the caller reports FAULT).
+  bool map_unusable() const { return bundle_.damaged(); }
 
  private:
   class BundleLandmarks;
   static LocaliserConfig fitted(LocaliserConfig c, const runtime::PoolConfig& pool, std::uint32_t max_nodes);
 
   void cue_thread_main();
+  void map_lost();      // this frame's output when the bundle turned out damaged
+  void carry_motion();  // out_.motion from out_.vo: VO's, or the constant-velocity model's
+  void lose_when_blind(const runtime::FrameClock& clock);
   void compute_acf(ConstImageU8 left);  // this frame's ACF view when the patch cue runs, else empty
 
   PipelineConfig cfg_;

@@ -89,6 +89,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
     state_.store(std::uint8_t(can::PodState::fault));
   } else {
     map_revision_ = std::uint16_t(std::min<std::uint64_t>(pipe_->bundle().header().map_revision, 0xFFFE));
+    pipe_->bundle().set_record_fault_sink(&PodRuntime::record_fault, this);
     if (!pipe_->start(o.start_node))
       return hal::Status::error("start node %lld is outside the map (%u nodes)", (long long)o.start_node,
                                 pipe_->bundle().header().node_count);
@@ -117,6 +118,24 @@ hal::Status PodRuntime::init(const PodOptions& o) {
   return hal::Status::success();
 }
 
+void PodRuntime::record_fault(void* self, std::uint32_t, const mapstore::BundleStatus& fault) {
+  auto* pod = static_cast<PodRuntime*>(self);
+  const int n = pod->map_record_faults_.fetch_add(1) + 1;
+  pod->faults_.fetch_or(can::kFaultMapError);
+  // The message names the node and the check ("node 17: record checksum mismatch").
+  pod->map_log_.log(now_ns(), "%s: %s; the node is left out (%d bad records so far)", bundle_error_name(fault.error),
+                    fault.message, n);
+}
+
+void PodRuntime::lose_map() {
+  std::snprintf(map_error_, sizeof map_error_, "%s", pipe_->bundle().damage().message);
+  std::fprintf(stderr, "dub4: map fault: %s; localisation stops, the pod keeps publishing status (FAULT)\n", map_error_);
+  faults_.fetch_or(can::kFaultMapError);
+  state_.store(std::uint8_t(can::PodState::fault));
+  inliers_.store(-1);
+  vo_measured_.store(false);
+}
+
 can::StatusMessage PodRuntime::status_now() const {
   can::StatusMessage s;
   s.state = can::PodState(state_.load());
@@ -138,6 +157,10 @@ can::StatusMessage PodRuntime::status_now() const {
   s.open_loop_distance_m = open_loop_m_.load();
   s.pose_age_s = last_pose ? double(now - last_pose) * 1e-9 : NAN;
   s.deadline_misses = deadline_misses_.load();
+  s.bad_frames = bad_frames_.load();
+  s.consecutive_bad_frames = consecutive_bad_frames_.load();
+  s.bad_frame = s.consecutive_bad_frames > 0;
+  s.map_record_faults = map_record_faults_.load();
   return s;
 }
 
@@ -145,7 +168,9 @@ void PodRuntime::status_loop() {
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / opt_.status_rate_hz));
   auto next = Clock::now();
   while (!status_stop_.load()) {
-    publisher_->publish_status(status_now());
+    can::StatusMessage s = status_now();
+    s.bad_frame = bad_frame_since_status_.exchange(false) || s.bad_frame;  // none is missed between heartbeats
+    publisher_->publish_status(s);
     next += period;
     std::this_thread::sleep_until(next);
   }
@@ -162,26 +187,55 @@ PodReport PodRuntime::run() {
                                                        : runtime::FrameClock::wall(budget_hz, opt_.publish_margin_ms);
   const auto t0 = Clock::now();
   bool ever_localised = false;
+  int bad_run = 0;  // unreadable frames in a row
   const int n_frames = camera_.frame_count() * std::max(1, opt_.loops);
   for (int k = 0; k < n_frames; ++k) {
     if (opt_.rate_hz > 0) std::this_thread::sleep_until(t0 + k * period);
     const auto t_in = Clock::now();
-    if (auto st = camera_.read_frame(k % camera_.frame_count(), lv, rv); !st) {
-      std::fprintf(stderr, "dub4: camera: %s\n", st.message);  // the heartbeat will flag the timeout
-      break;
-    }
+    const int i = k % camera_.frame_count();
+    // A frame that cannot be read is skipped: counted, logged (rate-limited), coasted over. Only a run
+    // of max_consecutive_bad_frames ends the run; the camera delivered it, so no sensor timeout.
+    const hal::Status read = camera_.read_frame(i, lv, rv);
     last_frame_ns_.store(now_ns());
-    if (k > 0 && k % camera_.frame_count() == 0) pipe_->restart(opt_.start_node);  // the replayed log starts over
+    if (!read) {
+      ++rep.bad_frames;
+      ++bad_run;
+      rep.bad_frames_max_run = std::max(rep.bad_frames_max_run, bad_run);
+      bad_frames_.store(rep.bad_frames);
+      consecutive_bad_frames_.store(bad_run);
+      bad_frame_since_status_.store(true);
+      if (opt_.max_consecutive_bad_frames > 0 && bad_run >= opt_.max_consecutive_bad_frames) {
+        std::fprintf(stderr, "dub4: camera: %d unreadable frames in a row (pipeline.max_consecutive_bad_frames %d), "
+                     "the last: %s; stopping\n", bad_run, opt_.max_consecutive_bad_frames, read.message);
+        rep.stopped_on_bad_frames = true;
+        break;
+      }
+      camera_log_.log(now_ns(), "frame %d skipped, coasting over it (%d in a row, %d in all): %s", i, bad_run,
+                      rep.bad_frames, read.message);
+    } else if (bad_run > 0) {
+      bad_run = 0;
+      consecutive_bad_frames_.store(0);
+    }
+    if (k > 0 && i == 0) pipe_->restart(opt_.start_node);  // the replayed log starts over
+    frames_done_.store(k + 1);
     const bool faulted = can::PodState(state_.load()) == can::PodState::fault;
     if (faulted) continue;  // no map: nothing to localise against; status keeps saying why
-    const pipeline::FrameOutput& f = pipe_->process(as_const(lv), as_const(rv), std::uint64_t(k), clock, t_in);
+    const pipeline::FrameOutput& f = read ? pipe_->process(as_const(lv), as_const(rv), std::uint64_t(k), clock, t_in)
+                                          : pipe_->coast(std::uint64_t(k), clock);
+    if (pipe_->map_unusable()) {  // the bundle shrank under the pod (MapBundle::guarded)
+      lose_map();
+      continue;
+    }
     const LocaliserOutput& out = f.loc.out;
     ever_localised = ever_localised || out.localised;
     const can::PodState ps = pod_state(out.state, ever_localised);
     state_.store(std::uint8_t(ps));
     if (f.map_fault) faults_.fetch_or(can::kFaultMapError);
-    if (recorder_)
-      recorder_->frame(camera_.log().time(k % camera_.frame_count()), f, pipe_->features());
+    // The recorder names map nodes from the mapped node table: guarded as the pipeline's reads are.
+    if (recorder_ && !pipe_->bundle().guarded([&] { recorder_->frame(camera_.log().time(i), f, pipe_->features()); })) {
+      lose_map();
+      continue;
+    }
     inliers_.store(out.localised ? out.inliers : -1);
     open_loop_m_.store(out.open_loop_m);
     vo_measured_.store(f.vo.status == VoStatus::Ok);
@@ -214,6 +268,9 @@ PodReport PodRuntime::run() {
     if ((k + 1) % camera_.frame_count() == 0) loop_rss_[std::size_t(k / camera_.frame_count())] = rss_kib();
   }
   rep.rss_kib_end = rss_kib();
+  camera_log_.flush();
+  map_log_.flush();
+  rep.map_record_faults = std::uint64_t(map_record_faults_.load());
   // The camera has stopped: the heartbeat goes on (and soon flags the timeout) for linger_s.
   if (opt_.linger_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(opt_.linger_s));
   status_stop_.store(true);

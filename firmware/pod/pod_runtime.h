@@ -11,7 +11,8 @@
 // States (status frame): INIT until the map is loaded, SEARCHING around the start node until the
 // first localisation, then TRACKING / COASTING (VO only, or the constant-velocity model when VO
 // fails; open-loop distance and the pose's sigmas grow) / LOST, and FAULT when the map or the camera
-// is unusable.
+// is unusable. A camera frame that cannot be read is skipped and counted (DUB4_StatusExt), and the
+// pose coasts over it; max_consecutive_bad_frames of them in a row end the run.
 #include <atomic>
 #include <chrono>
 #include <memory>
@@ -25,6 +26,7 @@
 #include "firmware/pod/can_publisher.h"
 #include "firmware/pod/journal_recorder.h"
 #include "firmware/pod/pod_records.h"
+#include "firmware/pod/rate_limited_log.h"
 #include "hal/camera/rectifying_source.h"
 #include "hal/can/can_bus.h"
 #include "hal/log/status.h"
@@ -50,6 +52,10 @@ struct PodOptions {
   bool virtual_clock = false;
   std::uint32_t pose_records = 4096;  // the last poses kept (and queued for pose_log)
   std::uint32_t latency_bin_us = 50, latency_range_ms = 1000;  // the latency histogram
+  // A camera frame that cannot be read (truncated, empty, garbage, wrong size) is skipped, counted
+  // (DUB4_StatusExt) and coasted over (FramePipeline::coast); this many in a row stop the run
+  // (PodReport::stopped_on_bad_frames). 0: never.
+  int max_consecutive_bad_frames = 32;
   pipeline::PipelineConfig pipeline;
 };
 
@@ -57,6 +63,10 @@ struct PodReport {
   int frames = 0, localised = 0, deadline_misses = 0, rounds_skipped = 0, frames_late = 0;
   int unlocalised_cut = 0;        // frames that did not localise and had rounds cut by the deadline
   int constant_velocity = 0;      // frames whose VO failed: coasted on the last good motion
+  int bad_frames = 0;             // camera frames that could not be read: skipped and coasted over
+  int bad_frames_max_run = 0;     // the longest run of them in a row
+  bool stopped_on_bad_frames = false;  // the run ended at max_consecutive_bad_frames in a row
+  std::uint64_t map_record_faults = 0;  // node records that failed their checks (each logged, rate-limited)
   double latency_ms_median = 0, latency_ms_p99 = 0, latency_ms_max = 0;  // median, p99: to latency_bin_ms
   double latency_bin_ms = 0;
   std::uint64_t poses_dropped = 0, pose_log_errors = 0;  // pose log: writer behind / write failed
@@ -80,6 +90,8 @@ class PodRuntime {
   // After run(): the last PodOptions::pose_records frames processed, oldest first.
   std::vector<PoseRecord> poses() const { return poses_ ? poses_->last() : std::vector<PoseRecord>{}; }
   const char* map_error() const { return map_error_; }
+  // Frames the running loop has handled so far (any thread may ask while run() runs).
+  int frames_done() const { return frames_done_.load(); }
   // After run(): resident memory at the end of each pass over the log (--loops), KiB.
   const std::vector<long>& rss_kib_per_loop() const { return loop_rss_; }
   // What init allocates for the run's records (pod_memory_budget's records term mirrors it).
@@ -87,6 +99,9 @@ class PodRuntime {
 
  private:
   void status_loop();
+  // MapBundle's record-fault sink (frame thread): counts and logs, one line a second at most.
+  static void record_fault(void* self, std::uint32_t node, const mapstore::BundleStatus& fault);
+  void lose_map();  // the bundle file shrank under the pod: FAULT from this frame on, status goes on
   can::StatusMessage status_now() const;
   static long rss_kib();
 
@@ -107,6 +122,11 @@ class PodRuntime {
   // Shared with the status thread.
   std::atomic<std::uint8_t> state_{std::uint8_t(can::PodState::init)}, faults_{0};
   std::atomic<int> inliers_{-1}, deadline_misses_{0};
+  std::atomic<int> bad_frames_{0}, consecutive_bad_frames_{0};
+  std::atomic<bool> bad_frame_since_status_{false};  // DUB4_StatusExt's BadFrame: cleared as each heartbeat goes
+  RateLimitedLog camera_log_{"camera", 1000000000};   // one line a second about unreadable frames
+  RateLimitedLog map_log_{"map", 1000000000};         // and about bad node records
+  std::atomic<int> map_record_faults_{0}, frames_done_{0};
   std::atomic<bool> vo_measured_{false};  // the last frame's motion came from VO, not the constant-velocity model
   std::atomic<double> open_loop_m_{0};
   std::atomic<std::int64_t> last_frame_ns_{0}, last_pose_ns_{0};

@@ -41,6 +41,7 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.pipeline.lost_after_blind_s = c.pipeline.lost_after_blind_s;
   o.pipeline.cue_thread = c.pipeline.cue_thread;
   o.pipeline.patches = c.pipeline.patches;
+  o.max_consecutive_bad_frames = c.pipeline.max_consecutive_bad_frames;
   return o;
 }
 
@@ -146,6 +147,7 @@ int run_pod(const PodOptions& o, RunSummary& s) {
                  o.pose_log.c_str(), (unsigned long long)r.pose_log_errors, (unsigned long long)r.poses_dropped);
     return 1;
   }
+  if (r.stopped_on_bad_frames) return 4;  // the camera gave max_consecutive_bad_frames unreadable frames in a row
   return s.map_error.empty() ? 0 : 3;
 }
 
@@ -160,6 +162,7 @@ std::string run_summary_json(const RunSummary& s) {
                 "\"poses_dropped\": %llu, \"pose_log_errors\": %llu, \"memory_locked\": %s, \"map_page_releases\": %llu, "
                 "\"map_page_release_failures\": %llu, \"map_unlock_failures\": %llu, "
                 "\"rss_kib_frame100\": %ld, \"rss_kib_end\": %ld, \"final_state\": %d, \"faults\": %d, "
+                "\"bad_frames\": %d, \"bad_frames_max_run\": %d, \"stopped_on_bad_frames\": %s, \"map_record_faults\": %llu, "
                 "\"candump_log\": \"%s\"}",
                 r.frames, r.localised, r.constant_velocity, r.deadline_misses, r.rounds_skipped, r.frames_late,
                 r.unlocalised_cut, r.latency_ms_median, r.latency_ms_p99, r.latency_ms_max, r.latency_bin_ms,
@@ -168,7 +171,8 @@ std::string run_summary_json(const RunSummary& s) {
                 (unsigned long long)r.poses_dropped, (unsigned long long)r.pose_log_errors, r.memory_locked ? "true" : "false",
                 (unsigned long long)r.map_page_releases, (unsigned long long)r.map_page_release_failures,
                 (unsigned long long)r.map_unlock_failures, r.rss_kib_frame100, r.rss_kib_end, int(r.final_state),
-                int(r.faults), s.candump_log.c_str());
+                int(r.faults), r.bad_frames, r.bad_frames_max_run, r.stopped_on_bad_frames ? "true" : "false",
+                (unsigned long long)r.map_record_faults, s.candump_log.c_str());
   std::string out(buf);
   out.pop_back();  // the closing brace
   out += ", \"rss_kib_per_loop\": [";
@@ -182,6 +186,9 @@ void print_run_summary(const RunSummary& s, bool json) {
     std::printf("%s\n", run_summary_json(s).c_str());
     return;
   }
+  if (r.bad_frames > 0)
+    std::printf("dub4: %d camera frames could not be read and were coasted over (at most %d in a row)%s\n", r.bad_frames,
+                r.bad_frames_max_run, r.stopped_on_bad_frames ? "; the run stopped there" : "");
   std::printf("dub4: %d frames, %d localised, %d coasted on constant velocity (VO failed), %d deadline misses (%d late, %d rounds skipped), latency median %.1f ms, "
               "p99 %.1f ms, %llu CAN frames (%llu errors), resident %ld KiB at frame 100, %ld KiB at the end\n",
               r.frames, r.localised, r.constant_velocity, r.deadline_misses, r.frames_late, r.rounds_skipped, r.latency_ms_median, r.latency_ms_p99,

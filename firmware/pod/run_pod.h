@@ -36,7 +36,8 @@ struct RunFlags {
 cli::Command run_flags(RunFlags& f);
 bool parse_run_options(int argc, char** argv, PodOptions& out, bool& json, std::string& error);
 // Runs the pod; writes the pose log if asked. 0 on success; 3 when the map was unusable (the pod
-// still ran, publishing FAULT); 1 when it could not start.
+// still ran, publishing FAULT); 4 when it stopped at pipeline.max_consecutive_bad_frames unreadable
+// camera frames in a row; 1 when it could not start.
 int run_pod(const PodOptions& options, RunSummary& summary);
 void print_run_summary(const RunSummary& s, bool json);
 std::string run_summary_json(const RunSummary& s);

@@ -36,4 +36,12 @@ FrameLocalisation LocalisationRunner::process(const Eigen::Isometry3d& T_k_km1, 
   return f;
 }
 
+FrameLocalisation LocalisationRunner::coast(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
+                                            std::uint64_t frame_index) {
+  FrameLocalisation f;
+  loc_.begin_frame(T_k_km1, motion_cov, nullptr, 0, frame_index);
+  f.out = loc_.end_frame(0);
+  return f;
+}
+
 }  // namespace dub4::runtime

@@ -23,6 +23,10 @@ class LocalisationRunner {
   FrameLocalisation process(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
                             const LiveFeature* live, int n_live, std::uint64_t frame_index, const Deadline& deadline,
                             const FrameClock& clock);
+  // A frame with no image (the camera's frame could not be read): the prior is carried by the motion,
+  // nothing is matched, no attempt runs (so nothing enters the recent-attempt window as an observation).
+  FrameLocalisation coast(const Eigen::Isometry3d& T_k_km1, const Eigen::Matrix<double, 6, 6>& motion_cov,
+                          std::uint64_t frame_index);
   const WorkerPool& pool() const { return pool_; }
 
  private:

@@ -810,3 +810,106 @@ TEST(ExportBundle, CarriesTheHostMapsPatchBanksAndReferences) {
   EXPECT_FALSE(std::filesystem::exists(out + ".2"));
   for (const std::string& f : {db_path, db_path + "-wal", db_path + "-shm", out}) std::filesystem::remove(f);
 }
+
+// Issue 14: a corrupt node record is named in the fault report, the node and the check, once: the
+// record is remembered and not read again, and the rest of the region still loads.
+TEST(MapBundle, ACorruptRecordIsReportedOnceNamingTheNodeAndTheCheck) {
+  Fixture fx;
+  std::vector<char> bytes = read_all(fx.path);
+  bundle::Header h;
+  std::memcpy(&h, bytes.data(), sizeof h);
+  bundle::NodeEntry e;
+  std::memcpy(&e, bytes.data() + h.node_table_offset + 105 * sizeof e, sizeof e);
+  bytes[e.record_offset + e.record_bytes / 2] ^= 0x20;
+  const std::string bad = temp_path("bad-record");
+  write_all(bad, bytes);
+  MapBundle b({64, 200, 512});
+  ASSERT_TRUE(b.open(bad.c_str(), kCalib).ok()) << "records are checked when read, not at open";
+  struct Seen {
+    std::vector<std::uint32_t> nodes;
+    std::vector<std::string> messages;
+  } seen;
+  b.set_record_fault_sink(
+      [](void* ctx, std::uint32_t node, const BundleStatus& f) {
+        static_cast<Seen*>(ctx)->nodes.push_back(node);
+        static_cast<Seen*>(ctx)->messages.push_back(f.message);
+      },
+      &seen);
+  BoundedVector<NodePose> region(512);
+  for (int pass = 0; pass < 3; ++pass) {
+    const BundleStatus s = b.prefetch(100, Eigen::Isometry3d::Identity(), 6.0, &region);
+    if (pass == 0) EXPECT_EQ(s.error, BundleError::Checksum) << s.message;
+    else EXPECT_TRUE(s.ok()) << "a known bad record is not read again: " << s.message;
+  }
+  ASSERT_EQ(seen.nodes.size(), 1u);
+  EXPECT_EQ(seen.nodes[0], 105u);
+  EXPECT_EQ(seen.messages[0], "node 105: record checksum mismatch");
+  EXPECT_EQ(b.record_faults(), 1u);
+  EXPECT_EQ(b.node(105), nullptr);
+  EXPECT_NE(b.node(104), nullptr);
+  EXPECT_NE(b.node(106), nullptr);
+  std::filesystem::remove(bad);
+}
+
+// Issue 14: the bundle file truncated under an open bundle (a map "update" that rewrites the file in
+// place). A read of the mapping past the new end raises SIGBUS: inside guarded() it becomes a damaged
+// bundle naming the section and offset, and prefetch() finds the shrink by the file's size before
+// reading. Nothing signals the process.
+TEST(MapBundle, AFileTruncatedUnderTheMappingIsADamagedMapNotASignal) {
+  Fixture fx;
+  bundle::Header h;
+  {
+    const std::vector<char> bytes = read_all(fx.path);
+    std::memcpy(&h, bytes.data(), sizeof h);
+  }
+  BoundedVector<NodePose> region(512);
+  {  // SIGBUS in a guarded read of the graph
+    MapBundle b({64, 200, 512});
+    ASSERT_TRUE(b.open(fx.path.c_str(), kCalib).ok());
+    ASSERT_TRUE(b.prefetch(100, Eigen::Isometry3d::Identity(), 6.0, &region).ok());
+    std::filesystem::resize_file(fx.path, h.node_table_offset / 2);
+    std::uint64_t sum = 0;
+    const GraphView g = b.graph();
+    const bool read = b.guarded([&] {
+      for (std::uint32_t n = 0; n <= g.node_count; ++n) sum += g.offsets[n];
+    });
+    EXPECT_FALSE(read);
+    EXPECT_TRUE(b.damaged());
+    EXPECT_EQ(b.damage().error, BundleError::Truncated);
+    EXPECT_NE(std::strstr(b.damage().message, "SIGBUS"), nullptr) << b.damage().message;
+    EXPECT_NE(std::strstr(b.damage().message, "(graph)"), nullptr) << b.damage().message;
+    EXPECT_FALSE(b.guarded([&] { sum += g.offsets[0]; })) << "a damaged bundle runs nothing";
+    EXPECT_EQ(b.prefetch(100, Eigen::Isometry3d::Identity(), 6.0, &region).error, BundleError::Truncated);
+    EXPECT_NE(b.node(100), nullptr) << "what was cached stays readable (it is not the mapping)";
+    b.close();
+    EXPECT_EQ(b.open(fx.path.c_str(), kCalib).error, BundleError::Truncated) << "and it is refused at the next open";
+  }
+  {  // prefetch sees the shrink first
+    Fixture again;
+    MapBundle b({64, 200, 512});
+    ASSERT_TRUE(b.open(again.path.c_str(), kCalib).ok());
+    std::filesystem::resize_file(again.path, h.file_bytes - 100);
+    const BundleStatus s = b.prefetch(300, Eigen::Isometry3d::Identity(), 6.0, &region);
+    EXPECT_EQ(s.error, BundleError::Truncated);
+    EXPECT_NE(std::strstr(s.message, "shrank"), nullptr) << s.message;
+    EXPECT_TRUE(b.damaged());
+  }
+}
+
+// A SIGBUS that is not a guarded read of a bundle's mapping is not swallowed: the process dies of it
+// as it would without the handler.
+TEST(MapBundleDeathTest, ASigbusOutsideAGuardStillEndsTheProcess) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  Fixture fx;
+  EXPECT_EXIT(
+      {
+        MapBundle b({64, 200, 512});
+        if (!b.open(fx.path.c_str(), kCalib).ok()) std::exit(3);  // installs the handler
+        const GraphView g = b.graph();
+        std::filesystem::resize_file(fx.path, 100);
+        volatile std::uint32_t x = g.offsets[g.node_count];  // unguarded
+        (void)x;
+        std::exit(0);
+      },
+      testing::KilledBySignal(SIGBUS), "");
+}

@@ -1,8 +1,9 @@
 #pragma once
 // Counts heap allocations while armed: on glibc without AddressSanitizer it interposes malloc, calloc
 // and realloc (glibc lets a program replace them; the originals stay reachable as __libc_*) and routes
-// operator new through malloc; under ASan, which owns malloc, only operator new is counted.
-// Include in exactly one translation unit per test binary.
+// operator new through malloc; under ASan or TSan, which own malloc, only operator new is counted.
+// Include in exactly one translation unit per test binary; other translation units of that binary
+// that need AllocationScope define DUB4_ALLOC_COUNTER_SCOPE_ONLY before including it (no hooks).
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -23,7 +24,17 @@ inline void note_allocation() {
 }
 }  // namespace dub4::test
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#ifndef DUB4_ALLOC_COUNTER_SCOPE_ONLY
+// A sanitizer's runtime owns malloc (ASan, TSan): GCC says so with __SANITIZE_*__, clang 14 only
+// through __has_feature.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define DUB4_SANITIZER_OWNS_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define DUB4_SANITIZER_OWNS_MALLOC 1
+#endif
+#endif
+#if defined(__GLIBC__) && !defined(DUB4_SANITIZER_OWNS_MALLOC)
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
@@ -58,3 +69,4 @@ extern "C" void* realloc(void* p, std::size_t n) {
 [[gnu::noinline]] void operator delete[](void* p) noexcept { std::free(p); }
 [[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 [[gnu::noinline]] void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#endif  // DUB4_ALLOC_COUNTER_SCOPE_ONLY
