@@ -43,7 +43,15 @@ static int program_main(int argc, char** argv) {
   dub4::pod::PodOptions o;
   bool json = false;
   std::string error;
-  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error)) {
+  dub4::pod::RefusedStatus refused;
+  if (!dub4::pod::parse_run_options(argc - 2, argv + 2, o, json, error, &refused)) {
+    if (!refused.reason.empty()) {  // the configuration, not the command line: say so on CAN, then exit
+      std::string can_error;
+      dub4::pod::publish_refused_status(refused, can_error);
+      std::fprintf(stderr, "dub4 run: configuration refused: %s\n", refused.reason.c_str());
+      if (!can_error.empty()) std::fprintf(stderr, "dub4 run: no FAULT status sent: %s\n", can_error.c_str());
+      return dub4::pod::kConfigRefusedExitStatus;
+    }
     dub4::pod::RunFlags r;
     const dub4::cli::Command run = dub4::pod::run_flags(r);
     return usage_error(error.rfind("dub4 run: ", 0) == 0 ? error : "dub4 run: " + error, &run);

@@ -173,6 +173,13 @@ target_compile_definitions(test_cli PRIVATE
   DUB4_PLACE_TOOL="${DUB4_PLACE_PATH}")
 add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4 dub4-place)
 
+# Issue 14, the pod's refusals end to end: `dub4 run` with a configuration or calibration it refuses
+# exits with the reason and sends its FAULT heartbeat on the candump backend meanwhile.
+dub4_test(test_hardening hardening/test_refused_config.cpp)
+target_link_libraries(test_hardening PRIVATE dub4_can dub4_can_messages dub4_hal)
+target_compile_definitions(test_hardening PRIVATE DUB4_POD_TOOL="${DUB4_PATH}")
+add_dependencies(test_hardening dub4)
+
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)
 target_link_libraries(test_progress PRIVATE dub4_progress)
@@ -198,3 +205,7 @@ if(NOT CMAKE_CROSSCOMPILING)
     COMMAND ${PROJECT_SOURCE_DIR}/tests/fleet/test_fleet_slurm.sh $<TARGET_FILE_DIR:dub4-map> ${PROJECT_SOURCE_DIR})
   set_tests_properties(fleet_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 2400 LABELS fleet_slurm)
 endif()
+
+# The map's regions and one region's bundle (issue 15: dub4-map regions, export --region).
+dub4_test(test_map_regions mapstore/test_map_regions.cpp)
+target_link_libraries(test_map_regions PRIVATE dub4_mapstore)

@@ -56,6 +56,9 @@ struct StatusMessage {
   int deadline_misses = kCountNotAvailable;   // since start; saturates at 254
   // Carried by DUB4_StatusExt (encode_status_ext), sent with every DUB4_Status:
   bool bad_frame = false;                     // a camera frame was unreadable and skipped since the last heartbeat
+  // The configuration (pod.yml, --set, a flag) or the camera's calibration was refused: the pod does
+  // not run; it sends FAULT status until it exits (firmware/pod/refused_status.h).
+  bool config_refused = false;
   int bad_frames = kCountNotAvailable;        // skipped since start; saturates at 65534
   int consecutive_bad_frames = kCountNotAvailable;  // the current run of them (0: the last frame was read); saturates at 254
   int map_record_faults = kCountNotAvailable; // map node records that failed their checks since start; saturates at 65534
@@ -85,7 +88,8 @@ const char* to_string(DecodeResult r);
 DecodeResult decode_velocity(const CanFrame& frame, VelocityMessage& out, std::uint8_t& counter);
 DecodeResult decode_accuracy(const CanFrame& frame, AccuracyMessage& out, std::uint8_t& counter);
 DecodeResult decode_status(const CanFrame& frame, StatusMessage& out, std::uint8_t& counter);
-// Sets only the DUB4_StatusExt fields of `out` (bad_frame, bad_frames, consecutive_bad_frames, map_record_faults).
+// Sets only the DUB4_StatusExt fields of `out` (bad_frame, config_refused, bad_frames,
+// consecutive_bad_frames, map_record_faults).
 DecodeResult decode_status_ext(const CanFrame& frame, StatusMessage& out, std::uint8_t& counter);
 // The kPoseFrames frames of one pose, in any order.
 DecodeResult decode_pose(const CanFrame frames[], int n, PoseMessage& out, std::uint8_t& counter);

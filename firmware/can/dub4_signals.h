@@ -57,8 +57,10 @@ inline constexpr SignalSpec open_loop{"OpenLoopDistance", 34, 12, false, 0.1, 0,
 inline constexpr SignalSpec pose_age{"PoseAge", 46, 10, false, 0.002, 0, R::saturate, "s"};
 inline constexpr SignalSpec deadline_misses{"DeadlineMisses", 56, 8, false, 1, 0, R::saturate, ""};
 // Status extension (DUB4_Status has no free bit): camera frames the pod could not read and skipped,
-// node records of the map that failed their checks. Bits 13..15 and 56..63 are reserved, sent as 0.
+// node records of the map that failed their checks, a refused configuration. Bits 14..15 and 56..63
+// are reserved, sent as 0.
 inline constexpr int kBadFrameBit = 12;
+inline constexpr int kConfigRefusedBit = 13;
 inline constexpr SignalSpec bad_frames{"BadFrames", 16, 16, false, 1, 0, R::saturate, ""};
 inline constexpr SignalSpec consecutive_bad_frames{"ConsecutiveBadFrames", 32, 8, false, 1, 0, R::saturate, ""};
 inline constexpr SignalSpec map_record_faults{"MapRecordFaults", 40, 16, false, 1, 0, R::saturate, ""};

@@ -48,6 +48,7 @@ DecodeResult decode_status(const CanFrame& f, StatusMessage& out, std::uint8_t& 
 bool encode_status_ext(const StatusMessage& s, std::uint8_t counter, CanFrame& out) {
   out = blank_frame(msg::status_ext);
   put_bits(out.data, sig::kBadFrameBit, 1, s.bad_frame);
+  put_bits(out.data, sig::kConfigRefusedBit, 1, s.config_refused);
   put_physical(out.data, sig::bad_frames, count_or_nan(s.bad_frames));
   put_physical(out.data, sig::consecutive_bad_frames, count_or_nan(s.consecutive_bad_frames));
   put_physical(out.data, sig::map_record_faults, count_or_nan(s.map_record_faults));
@@ -57,6 +58,7 @@ bool encode_status_ext(const StatusMessage& s, std::uint8_t counter, CanFrame& o
 DecodeResult decode_status_ext(const CanFrame& f, StatusMessage& out, std::uint8_t& counter) {
   if (const DecodeResult r = check_frame(f, msg::status_ext, counter); r != DecodeResult::ok) return r;
   out.bad_frame = get_bits(f.data, sig::kBadFrameBit, 1) != 0;
+  out.config_refused = get_bits(f.data, sig::kConfigRefusedBit, 1) != 0;
   out.bad_frames = nan_or_count(get_physical(f.data, sig::bad_frames));
   out.consecutive_bad_frames = nan_or_count(get_physical(f.data, sig::consecutive_bad_frames));
   out.map_record_faults = nan_or_count(get_physical(f.data, sig::map_record_faults));

@@ -46,7 +46,7 @@ constexpr Range kIterations{1, 1000};
 
 const std::array kParams = {
     // Pod loop.
-    Param{"pod.rate_hz", [](C c) -> FieldRef { return &c.pod.rate_hz; }, "16", {0, 1000},
+    Param{"pod.rate_hz", [](C c) -> FieldRef { return &c.pod.rate_hz; }, "16", {1, 1000, false, true},
           "camera frames per second the frame loop runs at (frame deadline = 1 / rate; 0: as fast as frames come, 1/16 s)"},
     Param{"pod.status_rate_hz", [](C c) -> FieldRef { return &c.pod.status_rate_hz; }, "10", kPositive,
           "status frames per second on CAN"},

@@ -15,10 +15,12 @@ namespace dub4::config {
 using FieldRef = std::variant<bool*, int*, std::uint32_t*, long long*, double*, float*, std::string*,
                               RankingPolicy*, BlurKernel*, FrameClockKind*, runtime::Micros*>;
 
-// Inclusive [lo, hi]; (lo, hi] when lo_open. Numbers only.
+// Inclusive [lo, hi]; (lo, hi] when lo_open; or_zero: 0 is allowed too ("0 or [1, 1000]", for a value
+// whose 0 means "off" or "as fast as possible"). Numbers only.
 struct Range {
   double lo = 0, hi = 0;
   bool lo_open = false;
+  bool or_zero = false;
 };
 
 struct Param {

@@ -80,11 +80,14 @@ std::string bound(double v) {
 }
 
 std::string range_text(const Range& r) {
-  std::string s(r.lo_open ? "(" : "[");
+  std::string s(r.or_zero ? "0 or " : "");
+  s += r.lo_open ? "(" : "[";
   return s.append(bound(r.lo)).append(", ").append(bound(r.hi)).append("]");
 }
 
-bool in_range(double v, const Range& r) { return (r.lo_open ? v > r.lo : v >= r.lo) && v <= r.hi; }
+bool in_range(double v, const Range& r) {
+  return (r.or_zero && v == 0) || ((r.lo_open ? v > r.lo : v >= r.lo) && v <= r.hi);
+}
 
 bool parse_whole(std::string_view t, long long& out) {
   const auto r = std::from_chars(t.data(), t.data() + t.size(), out);

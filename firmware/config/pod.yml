@@ -4,7 +4,7 @@
 # unknown key is refused; validate_pod_config checks the values against each other.
 ---
 pod:
-  # camera frames per second the frame loop runs at (frame deadline = 1 / rate; 0: as fast as frames come, 1/16 s). [0, 1000]
+  # camera frames per second the frame loop runs at (frame deadline = 1 / rate; 0: as fast as frames come, 1/16 s). 0 or [1, 1000]
   rate_hz: 16
   # status frames per second on CAN. (0, 1000]
   status_rate_hz: 10

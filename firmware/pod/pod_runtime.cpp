@@ -30,9 +30,17 @@ can::PodState pod_state(LocaliserState s, bool ever_localised) {
 
 }  // namespace
 
-PodRuntime::~PodRuntime() {
-  status_stop_.store(true);
+void PodRuntime::stop_status_thread() {
+  {
+    std::lock_guard<std::mutex> lock(status_mutex_);
+    status_stop_.store(true);
+  }
+  status_wake_.notify_all();
   if (status_thread_.joinable()) status_thread_.join();
+}
+
+PodRuntime::~PodRuntime() {
+  stop_status_thread();
   if (poses_) poses_->finish();
   // Destroy what holds threads and mappings while the lock is on, then give the process its memory back.
   recorder_.reset();
@@ -172,7 +180,8 @@ void PodRuntime::status_loop() {
     s.bad_frame = bad_frame_since_status_.exchange(false) || s.bad_frame;  // none is missed between heartbeats
     publisher_->publish_status(s);
     next += period;
-    std::this_thread::sleep_until(next);
+    std::unique_lock<std::mutex> lock(status_mutex_);
+    status_wake_.wait_until(lock, next, [this] { return status_stop_.load(); });
   }
 }
 
@@ -273,8 +282,7 @@ PodReport PodRuntime::run() {
   rep.map_record_faults = std::uint64_t(map_record_faults_.load());
   // The camera has stopped: the heartbeat goes on (and soon flags the timeout) for linger_s.
   if (opt_.linger_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(opt_.linger_s));
-  status_stop_.store(true);
-  if (status_thread_.joinable()) status_thread_.join();
+  stop_status_thread();
   publisher_->publish_status(status_now());
   rep.deadline_misses = deadline_misses_.load();
   rep.latency_ms_median = latency_->quantile_ms(0.5);

@@ -15,7 +15,9 @@
 // pose coasts over it; max_consecutive_bad_frames of them in a row end the run.
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -118,6 +120,11 @@ class PodRuntime {
   std::vector<long> loop_rss_;  // sized at init: one per loop
   std::thread status_thread_;
   std::atomic<bool> status_stop_{false};
+  // The heartbeat waits on this between frames, so stopping it is prompt at any status rate (a
+  // 0.001 Hz heartbeat used to delay exit by its 1000 s period).
+  std::mutex status_mutex_;
+  std::condition_variable status_wake_;
+  void stop_status_thread();
   bool memory_locked_ = false;
   // Shared with the status thread.
   std::atomic<std::uint8_t> state_{std::uint8_t(can::PodState::init)}, faults_{0};

@@ -8,8 +8,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
+
+#include "hal/log/stereo_log.h"
 
 namespace dub4::pod {
+
+int run_started(PodRuntime& pod, const PodOptions& o, RunSummary& s);
 
 PodOptions options_from_config(const config::PodConfig& c) {
   PodOptions o;
@@ -105,17 +110,40 @@ cli::Command run_flags(RunFlags& f) {
           0};
 }
 
-bool parse_run_options(int argc, char** argv, PodOptions& o, bool& json, std::string& error) {
+namespace {
+
+// Where and how often to say that the configuration was refused: the config file if it loaded, then
+// every assignment that applies on its own, in order (the refused ones are skipped).
+RefusedStatus refused_status(const RunFlags& f, const std::string& reason) {
+  config::PodConfig cfg;
+  std::string ignored;
+  if (!f.config.empty()) config::load_pod_config(f.config, cfg, ignored);
+  for (const std::string& a : f.assignments) config::apply_override(a, cfg, ignored);
+  RefusedStatus r;
+  r.can = cfg.pod.can;
+  r.status_rate_hz = cfg.pod.status_rate_hz;
+  r.linger_s = f.linger_s;
+  r.reason = reason;
+  return r;
+}
+
+}  // namespace
+
+bool parse_run_options(int argc, char** argv, PodOptions& o, bool& json, std::string& error, RefusedStatus* refused) {
   RunFlags f;
   const cli::Command c = run_flags(f);
   if (!cli::parse(c, argc, argv, error)) return false;
   config::PodConfig cfg;
-  if (!f.config.empty() && !config::load_pod_config(f.config, cfg, error)) return false;
+  const auto refuse = [&] {
+    if (refused) *refused = refused_status(f, error);
+    return false;
+  };
+  if (!f.config.empty() && !config::load_pod_config(f.config, cfg, error)) return refuse();
   for (const std::string& a : f.assignments)
-    if (!config::apply_override(a, cfg, error)) return false;
+    if (!config::apply_override(a, cfg, error)) return refuse();
   if (const auto problems = config::validate_pod_config(cfg); !problems.empty()) {
     error = "configuration: " + problems.front();
-    return false;
+    return refuse();
   }
   if (f.print_config) std::fprintf(stderr, "%s", config::describe_pod_config(cfg).c_str());
   o = options_from_config(cfg);
@@ -130,12 +158,37 @@ bool parse_run_options(int argc, char** argv, PodOptions& o, bool& json, std::st
   return true;
 }
 
+namespace {
+
+// init refused to start: the FAULT heartbeat on the configured bus (after the pod that may hold it
+// is gone), with FaultCalibrationError when the camera's calib.yml is what was refused.
+void refused_heartbeat(const PodOptions& o) {
+  RefusedStatus r;
+  r.can = o.can;
+  r.status_rate_hz = o.status_rate_hz;
+  r.linger_s = o.linger_s;
+  hal::LogCalib calib;
+  if (o.camera.rfind("log:", 0) == 0 && !hal::read_log_calib(o.camera.substr(4) + "/calib.yml", calib))
+    r.faults |= can::kFaultCalibrationError;
+  std::string error;
+  publish_refused_status(r, error);
+  if (!error.empty()) std::fprintf(stderr, "dub4: no FAULT status sent: %s\n", error.c_str());
+}
+
+}  // namespace
+
 int run_pod(const PodOptions& o, RunSummary& s) {
-  PodRuntime pod;
-  if (auto st = pod.init(o); !st) {
+  auto pod = std::make_unique<PodRuntime>();
+  if (auto st = pod->init(o); !st) {
     std::fprintf(stderr, "dub4: %s\n", st.message);
+    pod.reset();
+    refused_heartbeat(o);
     return 1;
   }
+  return run_started(*pod, o, s);
+}
+
+int run_started(PodRuntime& pod, const PodOptions& o, RunSummary& s) {
   s.report = pod.run();
   s.rss_kib_per_loop = pod.rss_kib_per_loop();
   s.map_error = pod.map_error();

@@ -7,6 +7,7 @@
 #include "firmware/config/cli_flags.h"
 #include "firmware/config/pod_config.h"
 #include "firmware/pod/pod_runtime.h"
+#include "firmware/pod/refused_status.h"
 
 namespace dub4::pod {
 
@@ -34,10 +35,15 @@ struct RunFlags {
   bool json = false, print_config = false;
 };
 cli::Command run_flags(RunFlags& f);
-bool parse_run_options(int argc, char** argv, PodOptions& out, bool& json, std::string& error);
+// refused (optional): when the command line parses but the configuration it names is refused (the
+// --config file, a --set or flag value, validation), reason is set and can / status_rate_hz /
+// linger_s are what could be worked out (the last accepted values), for publish_refused_status.
+bool parse_run_options(int argc, char** argv, PodOptions& out, bool& json, std::string& error,
+                       RefusedStatus* refused = nullptr);
 // Runs the pod; writes the pose log if asked. 0 on success; 3 when the map was unusable (the pod
 // still ran, publishing FAULT); 4 when it stopped at pipeline.max_consecutive_bad_frames unreadable
-// camera frames in a row; 1 when it could not start.
+// camera frames in a row; 1 when it could not start (after the FAULT heartbeat of
+// publish_refused_status, with FaultCalibrationError when the camera's calib.yml was refused).
 int run_pod(const PodOptions& options, RunSummary& summary);
 void print_run_summary(const RunSummary& s, bool json);
 std::string run_summary_json(const RunSummary& s);

@@ -209,6 +209,7 @@ TEST(DbcCandied, IndependentDecoderAgreesWithOurEncoder) {
                {&sig::deadline_misses, count_value(s.deadline_misses)}});
     ex.add_flags(ex.frames.back(), s);
     s.bad_frame = i % 3 == 1;
+    s.config_refused = i % 4 == 2;
     s.bad_frames = i == 6 ? kCountNotAvailable : i * 5003;
     s.consecutive_bad_frames = i == 6 ? kCountNotAvailable : i * 19;
     s.map_record_faults = i == 6 ? kCountNotAvailable : i * 4999;
@@ -218,6 +219,7 @@ TEST(DbcCandied, IndependentDecoderAgreesWithOurEncoder) {
                {&sig::consecutive_bad_frames, count_value(s.consecutive_bad_frames)},
                {&sig::map_record_faults, count_value(s.map_record_faults)}});
     ex.frames.back().signals["BadFrame"] = Expectations::raw(s.bad_frame);
+    ex.frames.back().signals["FaultConfigRefused"] = Expectations::raw(s.config_refused);
     counter = next_counter(counter);
   }
   ASSERT_EQ(writer.close(), hal::CanError::ok) << writer.last_error();

@@ -244,19 +244,22 @@ TEST(StatusCodec, TheExtensionCarriesBadFramesAndMapRecordFaults) {
   for (int i = 0; i < 40; ++i) {
     StatusMessage s;
     s.bad_frame = i % 2;
+    s.config_refused = i % 3 == 1;
     s.bad_frames = i * 1601;
     s.consecutive_bad_frames = i * 6;
     s.map_record_faults = i * 977;
     CanFrame f;
     ASSERT_TRUE(encode_status_ext(s, std::uint8_t(i % 15), f));
     EXPECT_EQ(f.id, 0x301u);
-    EXPECT_EQ(f.data[1] >> 5, 0) << "bits 13..15 are reserved";
+    EXPECT_EQ(f.data[1] >> 6, 0) << "bits 14..15 are reserved";
+    EXPECT_EQ((f.data[1] >> 5) & 1, s.config_refused ? 1 : 0) << "bit 13: FaultConfigRefused";
     EXPECT_EQ(f.data[7], 0) << "bits 56..63 are reserved";
     StatusMessage q;
     std::uint8_t c = 0xFF;
     ASSERT_EQ(decode_status_ext(f, q, c), DecodeResult::ok);
     EXPECT_EQ(c, i % 15);
     EXPECT_EQ(q.bad_frame, s.bad_frame);
+    EXPECT_EQ(q.config_refused, s.config_refused);
     EXPECT_EQ(q.bad_frames, s.bad_frames);
     EXPECT_EQ(q.consecutive_bad_frames, s.consecutive_bad_frames);
     EXPECT_EQ(q.map_record_faults, s.map_record_faults);
@@ -271,6 +274,7 @@ TEST(StatusCodec, TheExtensionCarriesBadFramesAndMapRecordFaults) {
   std::uint8_t c;
   ASSERT_EQ(decode_status_ext(f, q, c), DecodeResult::ok);
   EXPECT_FALSE(q.bad_frame);
+  EXPECT_FALSE(q.config_refused);
   EXPECT_EQ(q.bad_frames, kCountNotAvailable);
   EXPECT_EQ(q.consecutive_bad_frames, kCountNotAvailable);
   EXPECT_EQ(q.map_record_faults, kCountNotAvailable);

@@ -62,7 +62,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadFile{"real out of range", "localiser:\n  search_radius_m: -1\n",
                 {"localiser.search_radius_m", "out of range (0, 1000]"}},
         BadFile{"not a number", "localiser:\n  search_radius_m: .nan\n", {"localiser.search_radius_m", "(0, 1000]"}},
-        BadFile{"negative rate", "pod:\n  rate_hz: -16\n", {"pod.rate_hz", "[0, 1000]"}},
+        BadFile{"negative rate", "pod:\n  rate_hz: -16\n", {"pod.rate_hz", "0 or [1, 1000]"}},
+        BadFile{"a rate whose period is 31 years", "pod:\n  rate_hz: 1e-9\n", {"pod.rate_hz", "0 or [1, 1000]"}},
         BadFile{"bad CAN spec", "pod:\n  can: \"usb:0\"\n", {"pod.can", "socketcan:IFACE, candump:FILE or none"}},
         BadFile{"integer beyond 32 bits", "localiser:\n  max_nodes: 4294967312\n",
                 {"line 4: localiser.max_nodes: 4294967312 is out of range"}},
@@ -166,6 +167,14 @@ TEST(Override, RefusesBadAssignmentsAndKeepsTheConfig) {
       {"pod.camera=/dev/video0", "must be log:DIR"},
       {"journal.max_file_bytes=1.5", "is not an integer"},
       {"pool.threads=65", "out of range [1, 64]"},
+      // Issue 14's run flags (--rate, --start-node are these parameters): none slips through as 0.
+      {"pod.rate_hz=1e-9", "pod.rate_hz: 1e-9 is out of range 0 or [1, 1000]"},
+      {"pod.rate_hz=inf", "pod.rate_hz: inf is out of range"},
+      {"pod.rate_hz=nan", "pod.rate_hz: nan is out of range"},
+      {"pod.start_node=4294967296", "pod.start_node: 4294967296 is out of range [-1, 2147483647]"},
+      {"pod.start_node=nan", "pod.start_node: 'nan' is not an integer"},
+      {"pod.start_node=0.5", "pod.start_node: '0.5' is not an integer"},
+      {"pod.status_rate_hz=0", "pod.status_rate_hz: 0 is out of range (0, 1000]"},
   };
   for (const auto& c : cases) {
     PodConfig cfg;

@@ -61,7 +61,9 @@ TEST(Validate, FieldRangesOfConfigsBuiltInCode) {
     void (*breaks)(PodConfig&);
     const char* mentions;
   } cases[] = {
-      {[](PodConfig& c) { c.pod.rate_hz = -1; }, "pod.rate_hz: -1 is out of range [0, 1000]"},
+      {[](PodConfig& c) { c.pod.rate_hz = -1; }, "pod.rate_hz: -1 is out of range 0 or [1, 1000]"},
+      // Issue 14: a rate of 1e-9 Hz made the frame period 31 years (the run hung).
+      {[](PodConfig& c) { c.pod.rate_hz = 1e-9; }, "pod.rate_hz: 1e-09 is out of range 0 or [1, 1000]"},
       {[](PodConfig& c) { c.pod.status_rate_hz = -1; }, "pod.status_rate_hz: -1 is out of range"},
       {[](PodConfig& c) { c.localiser.max_candidates = 0; }, "localiser.max_candidates: 0 is out of range [1, 65536]"},
       {[](PodConfig& c) { c.vo.fast.threshold = 0; }, "vo.fast.threshold: 0 is out of range [1, 254]"},
