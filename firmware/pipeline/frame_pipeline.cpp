@@ -146,6 +146,7 @@ void FramePipeline::lose_when_blind(const runtime::FrameClock& clock) {
 const FrameOutput& FramePipeline::coast(std::uint64_t frame_index, const runtime::FrameClock& clock) {
   out_.vo = VoResult{};
   out_.vo.status = VoStatus::BadInput;  // no image: VO did not run, the frame starts no map node
+  have_features_ = false;
   carry_motion();
   vo_.skip(out_.motion);  // the next frame is matched across the gap, relative to where the guess put this one
   out_.map_fault = false;
@@ -179,6 +180,7 @@ const FrameOutput& FramePipeline::process(ConstImageU8 left, ConstImageU8 right,
     go_.release();
   }
   out_.vo = vo_.process(left, right, frame_index);
+  have_features_ = true;
   carry_motion();
   out_.map_fault = false;
   if (parallel) {

@@ -90,8 +90,9 @@ class FramePipeline {
   // fails (it counts towards lost_after_blind_s), and VO is told of the gap (VisualOdometry::skip), so
   // the next frame's VO motion is relative to where the guess put this one. vo.status is BadInput.
   const FrameOutput& coast(std::uint64_t frame_index, const runtime::FrameClock& clock);
-  // This frame's features of every cue, with their stereo landmarks (what a map node would keep).
-  CueFrameView features() const { return cues_.view(); }
+  // This frame's features of every cue, with their stereo landmarks (what a map node would keep); none
+  // after coast() (no image: an experience's node laid there keeps no landmarks, never the last frame's).
+  CueFrameView features() const { return have_features_ ? cues_.view() : CueFrameView{}; }
   const PointCues& cues() const { return cues_; }
   // The patch cue runs: enabled, and the map has patches.
   bool patches_active() const { return patches_on_; }
@@ -135,6 +136,7 @@ class FramePipeline {
   FrameOutput out_;
   mapstore::BundleStatus map_problem_;
   bool have_motion_ = false;  // last_motion_ holds VO's last good motion
+  bool have_features_ = false;  // the last frame was processed (not coasted): cues_ holds its features
   int blind_frames_ = 0;      // consecutive frames VO failed
   Eigen::Isometry3d last_motion_ = Eigen::Isometry3d::Identity();
 };

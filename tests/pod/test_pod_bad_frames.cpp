@@ -254,3 +254,36 @@ TEST(RateLimitedLog, OneLinePerIntervalWithTheSuppressedCount) {
   EXPECT_EQ(lines[2], "dub4: camera: 1 more suppressed");
   EXPECT_EQ(lines[3].size(), 510u);
 }
+
+// What a coasted frame hands on: no features (so an experience node the journal lays there keeps no
+// landmarks, never the previous frame's), VO's status BadInput, the constant-velocity motion; the
+// next good frame has its features again.
+TEST(PodBadFrames, ACoastedFrameHasNoFeaturesAndTheNextOneHasItsOwn) {
+  const auto& w = test::PodWorld::get();
+  ASSERT_TRUE(w.ok);
+  hal::StereoLogReader log;
+  ASSERT_TRUE(hal::StereoLogReader::open(w.live_log, log).ok);
+  const StereoCalib& c = log.calib();
+  std::vector<std::uint8_t> l(std::size_t(c.width) * c.height * log.channels()), r(l.size());
+  const ImageU8 lv = make_view(l.data(), c.width, c.height, log.channels()), rv = make_view(r.data(), c.width, c.height, log.channels());
+  pipeline::PipelineConfig pc = pod::default_options().pipeline;
+  pc.camera_channels = log.channels();
+  pipeline::FramePipeline pipe(c, pc);
+  ASSERT_TRUE(pipe.open_map(w.bundle.c_str()).ok());
+  ASSERT_TRUE(pipe.start(0));
+  const runtime::FrameClock clock = runtime::FrameClock::virtual_clock(16, 2);
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(log.read_frame(k, lv, rv).ok);
+    pipe.process(as_const(lv), as_const(rv), std::uint64_t(k), clock, runtime::Clock::now());
+  }
+  EXPECT_GT(pipe.features().count, 100);
+  const pipeline::FrameOutput& f = pipe.coast(3, clock);
+  EXPECT_EQ(f.vo.status, VoStatus::BadInput);
+  EXPECT_TRUE(f.constant_velocity);
+  EXPECT_FALSE(f.vo.new_node);
+  EXPECT_EQ(pipe.features().count, 0);
+  ASSERT_TRUE(log.read_frame(4, lv, rv).ok);
+  const pipeline::FrameOutput& g = pipe.process(as_const(lv), as_const(rv), 4, clock, runtime::Clock::now());
+  EXPECT_EQ(g.vo.status, VoStatus::Ok) << "VO across the gap";
+  EXPECT_GT(pipe.features().count, 100);
+}
