@@ -2,8 +2,10 @@
 // 500 landmarks per node and loop closures every 10 m, then, in a fresh child process per size, times
 // open() plus the first prefetch (radius 20 m) with the file dropped from the page cache (cold) and
 // again warm, and reads resident memory after open, after the first query and after driving 1 km
-// (prefetch at every node). Usage: bench_bundle [DIR] [NODES...]   (default /tmp, 10000 100000)
+// (prefetch at every node); and what the truncation guard costs (a guarded read of the mapping, the
+// fstat of prefetch's size check). Usage: bench_bundle [DIR] [NODES...]   (default /tmp, 10000 100000)
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -92,14 +94,35 @@ int measure(const std::string& path, int nodes) {
     region_nodes = region.size();
   }
   const long rss_first = rss_kib();
+  const auto t_drive = Clock::now();
   for (std::uint32_t n = 0; n < 1000; ++n) b.prefetch(n, Eigen::Isometry3d::Identity(), 20.0);
+  const double drive_us = std::chrono::duration<double, std::micro>(Clock::now() - t_drive).count() / 1000;
   const long rss_drive = rss_kib();
+  // What surviving a file truncated under the mapping costs (issue 14): a guarded() call around a
+  // read of the mapping (sigsetjmp without the signal mask), and prefetch's size check (one fstat).
+  constexpr int kCalls = 1000000, kStats = 100000;
+  const dub4::GraphView g = b.graph();
+  std::uint64_t sum = 0;
+  auto t0 = Clock::now();
+  for (int i = 0; i < kCalls; ++i) b.guarded([&] { sum += g.offsets[std::uint32_t(i) % g.node_count]; });
+  const double guarded_ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / kCalls;
+  t0 = Clock::now();
+  for (int i = 0; i < kCalls; ++i) sum += static_cast<const volatile std::uint32_t*>(g.offsets)[std::uint32_t(i) % g.node_count];
+  const double bare_ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / kCalls;
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  struct stat st {};
+  t0 = Clock::now();
+  for (int i = 0; i < kStats; ++i) sum += ::fstat(fd, &st) == 0 ? std::uint64_t(st.st_size & 1) : 0;
+  const double fstat_ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / kStats;
+  ::close(fd);
   std::printf("{\"nodes\": %d, \"bundle_bytes\": %llu, \"bytes_per_node\": %.0f, \"landmarks_per_node\": %d, "
               "\"open_first_query_cold_ms\": %.1f, \"open_first_query_warm_ms\": %.1f, \"region_nodes\": %zu, "
               "\"cache_nodes\": 1024, \"cache_reserved_kib\": %llu, \"rss_kib\": {\"start\": %ld, \"after_init\": %ld, "
-              "\"after_first_query\": %ld, \"after_1km_drive\": %ld}}\n",
+              "\"after_first_query\": %ld, \"after_1km_drive\": %ld}, \"prefetch_along_drive_us\": %.1f, "
+              "\"guarded_read_ns\": %.1f, \"bare_read_ns\": %.1f, \"fstat_ns\": %.0f, \"checksum\": %llu}\n",
               nodes, (unsigned long long)b.header().file_bytes, double(b.header().file_bytes) / nodes, kLandmarks, cold_ms,
-              warm_ms, region_nodes, (unsigned long long)(b.cache_bytes() / 1024), rss_start, rss_init, rss_first, rss_drive);
+              warm_ms, region_nodes, (unsigned long long)(b.cache_bytes() / 1024), rss_start, rss_init, rss_first, rss_drive,
+              drive_us, guarded_ns, bare_ns, fstat_ns, (unsigned long long)(sum & 1));
   return 0;
 }
 
