@@ -11,6 +11,7 @@ add_library(dub4_mapstore
   journal_merge.cpp
   vocabulary_file.cpp
   map_dump.cpp
+  map_regions.cpp
 )
 target_include_directories(dub4_mapstore PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dub4_mapstore PUBLIC dub4_core SQLite::SQLite3 PRIVATE dub4_warnings)

@@ -10,7 +10,8 @@
 namespace dub4::mapstore {
 
 Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
-                     const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+                     const std::function<void(std::uint32_t, std::uint32_t)>& progress,
+                     const std::vector<std::int64_t>* only) {
   rep = ExportReport{};
   std::string hash_text;
   if (auto r = db.get_meta("calib_hash", hash_text); !r) return r;
@@ -18,18 +19,34 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
   rep.calib_hash = std::strtoull(hash_text.c_str(), nullptr, 16);
   rep.revision = std::uint64_t(db.revision());
   std::vector<ExperienceInfo> exps;
-  std::vector<NodeInfo> nodes;
+  std::vector<NodeInfo> all_nodes, nodes;
   std::vector<PathEdgeInfo> paths;
   GraphArrays g;
   if (auto r = db.experiences(exps); !r) return r;
-  if (auto r = db.nodes(nodes); !r) return r;
+  if (auto r = db.nodes(all_nodes); !r) return r;
   if (auto r = db.load_graph(g); !r) return r;
   if (auto r = db.path_edges(paths); !r) return r;
-  if (nodes.size() != g.node_ids.size()) return Result::error("map changed while exporting");
+  if (all_nodes.size() != g.node_ids.size()) return Result::error("map changed while exporting");
+  // The nodes exported (all, or `only`'s) and each graph node's index among them (-1: left out).
+  std::vector<long> sub(g.node_ids.size(), -1);
+  for (std::size_t i = 0; i < all_nodes.size(); ++i) {
+    if (only && !std::binary_search(only->begin(), only->end(), all_nodes[i].id)) continue;
+    sub[i] = long(nodes.size());
+    nodes.push_back(all_nodes[i]);
+  }
+  if (only && nodes.size() != only->size()) return Result::error("the region names nodes the map does not hold");
+  if (only && nodes.empty()) return Result::error("no nodes to export");
   const auto index_of = [&](std::int64_t id) -> long {
     const auto it = std::lower_bound(g.node_ids.begin(), g.node_ids.end(), id);
-    return it != g.node_ids.end() && *it == id ? long(it - g.node_ids.begin()) : -1;
+    return it != g.node_ids.end() && *it == id ? sub[std::size_t(it - g.node_ids.begin())] : -1;
   };
+  {  // the experiences with a node exported, in build order
+    std::vector<ExperienceInfo> kept;
+    for (const ExperienceInfo& e : exps)
+      if (std::any_of(nodes.begin(), nodes.end(), [&](const NodeInfo& n) { return n.experience == e.id; }))
+        kept.push_back(e);
+    exps.swap(kept);
+  }
   std::map<std::int64_t, long> experience_of;  // host experience id -> index in build order
   for (std::size_t i = 0; i < exps.size(); ++i) experience_of[exps[i].id] = long(i);
   const auto experience_index = [&](std::int64_t id) -> long {
@@ -59,6 +76,7 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     bool referenced = false;
     if (auto r = db.patch_ref(id, place_id, T, referenced); !r) return r;
+    if (referenced && only && index_of(place_id) < 0) referenced = false;  // its place is outside the region
     if (!referenced && !bank.empty()) place_id = id, referenced = true;  // a place is its own place
     bundle::PatchRef ref;
     if (referenced) {
@@ -86,6 +104,7 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
   std::vector<bundle::PathEdge> path_edges;
   for (const PathEdgeInfo& p : paths) {
     const long a = index_of(p.src), b = index_of(p.dst);
+    if ((a < 0 || b < 0) && only) continue;  // leaves the region
     if (a < 0 || b < 0) return Result::error("path edge names a missing node");
     const auto dense = std::lower_bound(path_ids.begin(), path_ids.end(), p.path) - path_ids.begin();
     path_edges.push_back({std::uint32_t(dense), std::uint32_t(a), std::uint32_t(b)});
@@ -96,6 +115,22 @@ Result export_bundle(const MapDb& db, const std::string& out, ExportReport& rep,
     index = build_place_index(vocabulary.tree, vocabulary.vocabulary.word_count, words);
     words = {};
     section = {vocabulary.view(), index.view()};
+  }
+  if (only) {  // the graph between the exported nodes
+    std::vector<std::uint32_t> offsets{0};
+    std::vector<GraphEdge> edges;
+    for (std::size_t a = 0; a < sub.size(); ++a) {
+      if (sub[a] < 0) continue;
+      for (std::uint32_t k = g.offsets[a]; k < g.offsets[a + 1]; ++k) {
+        GraphEdge e = g.edges[k];
+        if (sub[e.to] < 0) continue;
+        e.to = std::uint32_t(sub[e.to]);
+        edges.push_back(e);
+      }
+      offsets.push_back(std::uint32_t(edges.size()));
+    }
+    g.offsets.swap(offsets);
+    g.edges.swap(edges);
   }
   if (auto r = w.finish(g.offsets, g.edges, path_edges, with_places ? &section : nullptr); !r) return r;
   const bundle::Header& h = w.header();

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "mapstore/map_db.h"
 
@@ -25,8 +26,12 @@ struct ExportReport {
   std::uint64_t vocabulary_bytes = 0, tree_bytes = 0, place_words_bytes = 0, inverted_index_bytes = 0;
 };
 
-// progress(done, total) is called now and then (nullable).
+// progress(done, total) is called now and then (nullable). only (nullable): the node ids to export,
+// ascending (a region, map_regions.h); the bundle then holds those nodes, the edges and path edges
+// between them, the experiences they belong to, and their place references where the place is among
+// them (a node whose place is not is exported without one).
 Result export_bundle(const MapDb& db, const std::string& out_path, ExportReport& report,
-                     const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
+                     const std::function<void(std::uint32_t, std::uint32_t)>& progress = {},
+                     const std::vector<std::int64_t>* only = nullptr);
 
 }  // namespace dub4::mapstore

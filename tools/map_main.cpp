@@ -9,6 +9,7 @@
 //                                (mapstore/journal_merge.h, docs/JOURNAL.md); refuses a second merge
 //   ingest LOG --out PART.db     build's first stage for one log, without loop closures (docs/FLEET.md)
 //   close PART.db... --map host.db  build's second stage: the parts into the map with their loop closures
+//   regions host.db [--json]     the map's regions (tiles); export --region C.IX.IY writes one's bundle
 //   dump host.db [--hash]        the canonical dump (mapstore/map_dump.h): two maps with one dump are one map
 //   vocab --out FILE MAP.db...   train the place-recognition vocabulary and Chow-Liu tree on the maps'
 //                                SURF landmarks (docs/PLACE_RECOGNITION.md)
@@ -27,6 +28,7 @@
 #include "mapstore/map_bundle.h"
 #include "mapstore/map_db.h"
 #include "mapstore/map_dump.h"
+#include "mapstore/map_regions.h"
 #include "tools/common/build_with_progress.h"
 #include "tools/common/cue_list.h"
 #include "tools/common/fleet_stages.h"
@@ -47,6 +49,8 @@ struct Options {
   bool vocab_given = false;  // --vocab on the command line: it replaces the map's own
   bool json = false;
   bool skip_merged = false;  // merge: a journal already merged is skipped
+  std::string region;        // export: one region's bundle ("" the whole map)
+  dub4::mapstore::RegionConfig regions;
   bool cues[dub4::kFeatureTypeCount] = {true, true, true, true, true};
   dub4::host::VocabTrainConfig train;
   std::uint64_t max_descriptors = 0;
@@ -96,8 +100,26 @@ cli::Command build_command(Options& o) {
 
 cli::Command export_command(Options& o) {
   return with_inputs({"dub4-map export", "",
-                      "writes the pod's compressed map bundle (docs/MAP_BUNDLE.md) from a verified host map",
-                      {cli::required(cli::value("--out", "pod.dub4map", "the bundle to write", o.out))}, nullptr, 0, 0},
+                      "writes the pod's compressed map bundle (docs/MAP_BUNDLE.md) from a verified host map: the\n"
+                      "whole map, or one region of it (dub4-map regions, docs/FLEET.md)",
+                      {cli::required(cli::value("--out", "pod.dub4map", "the bundle to write", o.out)),
+                       cli::value("--region", "C.IX.IY", "only this region's nodes (dub4-map regions lists them)", o.region),
+                       cli::value("--tile-m", "M", "--region: the tiles' side", o.regions.tile_m, 1, 1e6),
+                       cli::value("--margin-m", "M", "--region: nodes of neighbouring tiles this close come too",
+                                  o.regions.margin_m, 0, 1e6)},
+                      nullptr, 0, 0},
+                     o, "host.db", 1, 1);
+}
+
+cli::Command regions_command(Options& o) {
+  return with_inputs({"dub4-map regions", "",
+                      "lists the map's regions (mapstore/map_regions.h): square tiles of each connected component's\n"
+                      "chained node poses; per region its own nodes and, with the margin, what its bundle holds",
+                      {cli::value("--tile-m", "M", "the tiles' side", o.regions.tile_m, 1, 1e6),
+                       cli::value("--margin-m", "M", "nodes of neighbouring tiles this close belong to a region's bundle too",
+                                  o.regions.margin_m, 0, 1e6),
+                       cli::flag("--json", "print one JSON object", o.json)},
+                      nullptr, 0, 0},
                      o, "host.db", 1, 1);
 }
 
@@ -292,15 +314,49 @@ bool is_bundle(const std::string& path) {
   return yes;
 }
 
-int export_map(const std::string& map_path, const std::string& out) {
+int regions(const std::string& map_path, const dub4::mapstore::RegionConfig& cfg, bool json) {
+  dub4::mapstore::MapDb db;
+  std::vector<dub4::mapstore::MapRegion> rs;
+  dub4::mapstore::Result r = db.open_read_only(map_path);
+  if (r) r = dub4::mapstore::map_regions(db, cfg, rs);
+  if (!r) {
+    std::fprintf(stderr, "dub4-map: %s\n", r.message.c_str());
+    return 1;
+  }
+  if (json) {
+    std::printf("{\"tile_m\": %.17g, \"margin_m\": %.17g, \"regions\": [", cfg.tile_m, cfg.margin_m);
+    for (std::size_t i = 0; i < rs.size(); ++i)
+      std::printf("%s{\"name\": \"%s\", \"component\": %d, \"ix\": %d, \"iy\": %d, \"home_nodes\": %zu, \"nodes\": %zu}",
+                  i ? ", " : "", rs[i].name.c_str(), rs[i].component, rs[i].ix, rs[i].iy, rs[i].home.size(),
+                  rs[i].nodes.size());
+    std::printf("]}\n");
+    return 0;
+  }
+  std::printf("%s: %zu regions (tiles of %.0f m, margin %.0f m)\n", map_path.c_str(), rs.size(), cfg.tile_m, cfg.margin_m);
+  for (const auto& x : rs) std::printf("  %-16s %6zu nodes of its own, %6zu in its bundle\n", x.name.c_str(), x.home.size(), x.nodes.size());
+  return 0;
+}
+
+int export_map(const std::string& map_path, const std::string& out, const std::string& region,
+               const dub4::mapstore::RegionConfig& cfg) {
   dub4::mapstore::MapDb db;
   dub4::mapstore::ExportReport rep;
   std::vector<std::string> notes;
   dub4::mapstore::Result r = db.open_read_only(map_path);  // export never modifies the host map
   if (r) r = db.verify(&notes);
   for (const std::string& n : notes) std::fprintf(stderr, "dub4-map: %s: %s\n", map_path.c_str(), n.c_str());
+  std::vector<dub4::mapstore::MapRegion> rs;
+  const std::vector<std::int64_t>* only = nullptr;
+  if (r && !region.empty()) {
+    r = dub4::mapstore::map_regions(db, cfg, rs);
+    for (const auto& x : rs)
+      if (x.name == region) only = &x.nodes;
+    if (r && !only) r = dub4::mapstore::Result::error(map_path + ": no region " + region + " (dub4-map regions lists them)");
+  }
   dub4::host::ProgressReporter progress("export " + out, "nodes");
-  if (r) r = dub4::mapstore::export_bundle(db, out, rep, [&](std::uint32_t d, std::uint32_t t) { progress.update(long(d), long(t)); });
+  if (r)
+    r = dub4::mapstore::export_bundle(db, out, rep, [&](std::uint32_t d, std::uint32_t t) { progress.update(long(d), long(t)); },
+                                      only);
   progress.finish(r ? "" : "failed");
   if (!r) {
     std::fprintf(stderr, "dub4-map: %s (%s not written)\n", r.message.c_str(), out.c_str());
@@ -557,7 +613,7 @@ static int program_main(int argc, char** argv) {
   Options o;
   const cli::Command commands[] = {build_command(o), export_command(o), info_command(o), verify_command(o),
                                    merge_command(o), vocab_command(o), ingest_command(o), close_command(o),
-                                   dump_command(o)};
+                                   dump_command(o), regions_command(o)};
   const std::string name = argc > 1 ? argv[1] : "";
   if (name == "--help" || name == "-h") {
     std::vector<const cli::Command*> all;
@@ -578,7 +634,8 @@ static int program_main(int argc, char** argv) {
     return usage_error("dub4-map build: no log (without a log, name a --vocab to give the map)", c);
   if (name == "build") return build(o.inputs, o.map, o.cues, o.vocab, o.vocab_given, o.min_nodes, o.min_tracked);
   if (name == "vocab") return vocab(o.inputs, o.out, o.train, o.max_descriptors);
-  if (name == "export") return export_map(o.inputs[0], o.out);
+  if (name == "export") return export_map(o.inputs[0], o.out, o.region, o.regions);
+  if (name == "regions") return regions(o.inputs[0], o.regions, o.json);
   if (name == "info") return info(o.inputs[0], o.json);
   if (name == "merge") return merge(o.inputs, o.map, o.calib, o.skip_merged);
   if (name == "ingest") return ingest(o.inputs[0], o.out, o.cues);
