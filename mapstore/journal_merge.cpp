@@ -167,6 +167,10 @@ bool read_meta(sqlite3* db, const std::string& path, Journal& j, MergeReport& r)
       else if (key == "created") j.created = value;
       else if (key == "calibration") j.calibration = value;
     }
+    if (!meta.done()) {  // a step that failed part way would read as missing keys
+      fail(r, sqlite_error_kind(meta.rc), path + ": journal_meta: " + sqlite3_errmsg(db));
+      return false;
+    }
     if (format != kJournalFormat) {
       fail(r, MergeError::NotAJournal, path + ": not a dub4 journal (format '" + format + "')");
       return false;

@@ -53,7 +53,7 @@ mapstore::Result train_place_vocabulary(const std::vector<std::string>& maps, co
     mapstore::MapDb db;
     std::vector<mapstore::NodeInfo> nodes;
     std::vector<mapstore::ExperienceInfo> exps;
-    if (auto r = db.open(maps[m], false); !r) return r;
+    if (auto r = db.open_read_only(maps[m]); !r) return r;  // training reads the maps, never changes them
     if (auto r = db.nodes(nodes); !r) return r;
     if (auto r = db.experiences(exps); !r) return r;
     for (const mapstore::NodeInfo& n : nodes) {
