@@ -15,6 +15,9 @@
 // buffers and rectification maps, and the mapped bundle file (paged in by the kernel on demand).
 // tests/config checks each term against the bytes the constructors really allocate.
 #include <algorithm>
+#include <cstdio>
+#include <string>
+#include <utility>
 
 #include "firmware/config/pod_config.h"
 
@@ -167,6 +170,30 @@ PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width, int ima
 
 std::uint64_t pod_memory_budget_bytes(const PodConfig& cfg, int image_width, int image_height) {
   return pod_memory_budget(cfg, image_width, image_height).total();
+}
+
+std::string memory_ceiling_problem(const PodConfig& cfg, int image_width, int image_height) {
+  const PodMemoryBudget b = pod_memory_budget(cfg, image_width, image_height);
+  const u64 ceiling = u64(cfg.pod.memory_ceiling_mb) << 20, total = b.total();
+  if (total <= ceiling) return "";
+  char mib[32];
+  std::snprintf(mib, sizeof mib, "%.1f", double(total) / double(1 << 20));
+  std::string s = "pod.memory_ceiling_mb: the capacities need " + std::to_string(total) + " bytes (" + mib +
+                  " MiB) at init";
+  if (image_width > 0 && image_height > 0)
+    s += " with " + std::to_string(image_width) + "x" + std::to_string(image_height) + " images";
+  s += ", more than the ceiling of " + std::to_string(cfg.pod.memory_ceiling_mb) + " MiB: ";
+  const std::pair<const char*, u64> terms[] = {{"map cache", b.map_cache}, {"map search", b.map_search},
+                                               {"localiser", b.localiser}, {"vo", b.vo},
+                                               {"cues", b.cues},           {"patches", b.patches},
+                                               {"journal", b.journal},     {"records", b.records}};
+  bool first = true;
+  for (const auto& [name, bytes] : terms) {
+    if (!bytes) continue;
+    s += (first ? "" : ", ") + std::string(name) + " " + std::to_string(bytes);
+    first = false;
+  }
+  return s + " bytes";
 }
 
 }  // namespace dub4::config

@@ -70,6 +70,8 @@ const std::array kParams = {
           "frame latency histogram: bin width (median and p99 are exact to it), microseconds"},
     Param{"pod.latency_range_ms", [](C c) -> FieldRef { return &c.pod.latency_range_ms; }, "1000", {1, 3600000},
           "frame latency histogram: range; longer frames count in its last bin (the maximum is exact), milliseconds"},
+    Param{"pod.memory_ceiling_mb", [](C c) -> FieldRef { return &c.pod.memory_ceiling_mb; }, "512", {1, 1048576},
+          "what init may reserve for the capacities (map cache, localiser, VO, cues, patches, journal, records: pod_memory_budget), MiB; a configuration that needs more is refused before anything is allocated"},
 
     // Visual odometry (core/vo/visual_odometry.h).
     Param{"vo.max_raw_corners", [](C c) -> FieldRef { return &c.vo.max_raw_corners; }, "8000", {1, 1 << 20},

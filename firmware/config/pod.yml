@@ -28,6 +28,8 @@ pod:
   latency_bin_us: 50
   # frame latency histogram: range; longer frames count in its last bin (the maximum is exact), milliseconds. [1, 3600000]
   latency_range_ms: 1000
+  # what init may reserve for the capacities (map cache, localiser, VO, cues, patches, journal, records: pod_memory_budget), MiB; a configuration that needs more is refused before anything is allocated. [1, 1048576]
+  memory_ceiling_mb: 512
 
 vo:
   # capacity: FAST corners kept before bucketing. [1, 1048576]

@@ -41,6 +41,10 @@ struct PodSettings {
   std::uint32_t pose_records = 4096;
   std::uint32_t latency_bin_us = 50;
   std::uint32_t latency_range_ms = 1000;
+  // What init may reserve for the capacities (pod_memory_budget), MiB: a configuration that needs
+  // more is refused by validate_pod_config before anything is allocated (issue 14: a 6 GB map cache
+  // passed validation and ended in std::bad_alloc). The default pod.yml needs about 200 MiB.
+  std::uint32_t memory_ceiling_mb = 512;
 };
 
 // The frame pipeline's own parameters (firmware/pipeline/frame_pipeline.h, whose defaults these are):
@@ -120,5 +124,10 @@ struct PodMemoryBudget {
 };
 PodMemoryBudget pod_memory_budget(const PodConfig& cfg, int image_width = 0, int image_height = 0);
 std::uint64_t pod_memory_budget_bytes(const PodConfig& cfg, int image_width = 0, int image_height = 0);
+// The budget against pod.memory_ceiling_mb: empty when it fits, else one message with the figures:
+// "pod.memory_ceiling_mb: the capacities need N bytes (X MiB) at init, more than the ceiling of M MiB:
+// map cache A, ..., records R bytes". validate_pod_config runs it without an image size; `dub4 run`
+// again with the camera's, before init.
+std::string memory_ceiling_problem(const PodConfig& cfg, int image_width = 0, int image_height = 0);
 
 }  // namespace dub4::config

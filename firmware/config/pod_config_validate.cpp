@@ -82,6 +82,8 @@ std::vector<std::string> validate_pod_config(const PodConfig& c) {
   if (c.map.prefetch_radius_m < c.localiser.search_radius_m)
     problems.push_back(compared("map.prefetch_radius_m", c.map.prefetch_radius_m, "<", "localiser.search_radius_m",
                                 c.localiser.search_radius_m, "candidates beyond the prefetch radius are never loaded"));
+  // Last: the capacities together against the ceiling, before anything is allocated.
+  if (std::string why = memory_ceiling_problem(c); !why.empty()) problems.push_back(std::move(why));
   return problems;
 }
 

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <new>
+#include <stdexcept>
 
 #include "hal/can/can_bus_factory.h"
 
@@ -69,6 +71,19 @@ long PodRuntime::rss_kib() {
 }
 
 hal::Status PodRuntime::init(const PodOptions& o) {
+  try {
+    return init_unguarded(o);
+  } catch (const std::bad_alloc&) {
+    return hal::Status::error("out of memory at init allocating %s (%llu bytes by the capacities' budget; "
+                              "pod.memory_ceiling_mb bounds it, the system had less)",
+                              init_stage_, (unsigned long long)init_stage_bytes_);
+  } catch (const std::length_error& e) {
+    return hal::Status::error("cannot allocate at init: %s (%s, %llu bytes by the budget)", e.what(), init_stage_,
+                              (unsigned long long)init_stage_bytes_);
+  }
+}
+
+hal::Status PodRuntime::init_unguarded(const PodOptions& o) {
   opt_ = o;
   period_s_ = 1.0 / (o.rate_hz > 0 ? o.rate_hz : 16.0);
   // Before anything is allocated or any thread starts: what exists now and every later mapping (heap,
@@ -81,12 +96,14 @@ hal::Status PodRuntime::init(const PodOptions& o) {
   if (o.camera.rfind("log:", 0) != 0) return hal::Status::error("camera '%s': expected log:DIR", o.camera.c_str());
   if (auto st = hal::RectifyingSource::open(o.camera.substr(4), camera_); !st) return st;
   const StereoCalib& c = camera_.calib();
+  init_stage("the camera frame buffers", 2 * std::uint64_t(c.width) * std::uint64_t(c.height) * std::uint64_t(camera_.channels()));
   left_.assign(std::size_t(c.width) * c.height * camera_.channels(), 0);
   right_.assign(left_.size(), 0);
   if (auto st = hal::open_can_bus(o.can, bus_); !st) return st;
   publisher_ = std::make_unique<CanPublisher>(bus_.get());
   pipeline::PipelineConfig pc = o.pipeline;
   pc.camera_channels = camera_.channels();
+  init_stage("the frame pipeline (map cache, localiser, VO, cues)", o.budget_pipeline_bytes);
   pipe_ = std::make_unique<pipeline::FramePipeline>(c, pc);
   const mapstore::BundleStatus ms = pipe_->open_map(o.map_path.c_str());
   if (!ms) {
@@ -105,6 +122,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
     if (!o.journal.empty()) {
       journal::JournalCapacity jc = o.journal_capacity;
       jc.max_landmarks_per_node = std::max(jc.max_landmarks_per_node, pipe_->cues().capacity());
+      init_stage("the journal's experience slots and path rings", o.budget_journal_bytes);
       journal_ = std::make_unique<journal::PodJournal>(jc);
       if (auto st = journal_->open(o.journal, pipe_->bundle().header().map_revision, c, "pod"); !st) {
         // No journal: the pod still localises; it just cannot learn on this drive.
@@ -117,6 +135,7 @@ hal::Status PodRuntime::init(const PodOptions& o) {
     }
   }
   // The run's records: fixed capacities from the configuration, whatever the run's length.
+  init_stage("the run's records (pose ring, latency histogram)", o.budget_records_bytes);
   poses_ = std::make_unique<PoseRing>(o.pose_records);
   latency_ = std::make_unique<LatencyHistogram>(o.latency_bin_us, o.latency_range_ms);
   loop_rss_.assign(std::size_t(std::max(1, o.loops)), 0);

@@ -59,6 +59,9 @@ struct PodOptions {
   // (PodReport::stopped_on_bad_frames). 0: never.
   int max_consecutive_bad_frames = 32;
   pipeline::PipelineConfig pipeline;
+  // What init reserves by the capacities' budget (pod_memory_budget, set by options_from_config),
+  // named with the buffer when an allocation at init fails: an error, never an abort (issue 14).
+  std::uint64_t budget_pipeline_bytes = 0, budget_journal_bytes = 0, budget_records_bytes = 0;
 };
 
 struct PodReport {
@@ -125,6 +128,13 @@ class PodRuntime {
   std::mutex status_mutex_;
   std::condition_variable status_wake_;
   void stop_status_thread();
+  hal::Status init_unguarded(const PodOptions& options);
+  void init_stage(const char* what, std::uint64_t bytes) {
+    init_stage_ = what;
+    init_stage_bytes_ = bytes;
+  }
+  const char* init_stage_ = "";  // what init is allocating, for the out-of-memory error
+  std::uint64_t init_stage_bytes_ = 0;
   bool memory_locked_ = false;
   // Shared with the status thread.
   std::atomic<std::uint8_t> state_{std::uint8_t(can::PodState::init)}, faults_{0};

@@ -47,6 +47,10 @@ PodOptions options_from_config(const config::PodConfig& c) {
   o.pipeline.cue_thread = c.pipeline.cue_thread;
   o.pipeline.patches = c.pipeline.patches;
   o.max_consecutive_bad_frames = c.pipeline.max_consecutive_bad_frames;
+  const config::PodMemoryBudget b = config::pod_memory_budget(c);
+  o.budget_pipeline_bytes = b.map_cache + b.map_search + b.localiser + b.vo + b.cues + b.patches;
+  o.budget_journal_bytes = b.journal;
+  o.budget_records_bytes = b.records;
   return o;
 }
 
@@ -145,6 +149,14 @@ bool parse_run_options(int argc, char** argv, PodOptions& o, bool& json, std::st
     error = "configuration: " + problems.front();
     return refuse();
   }
+  // The budget again with the camera's image size (its buffers), before init allocates anything. A
+  // calibration that does not read is init's to refuse (with FaultCalibrationError).
+  if (hal::LogCalib calib; cfg.pod.camera.rfind("log:", 0) == 0 &&
+                           hal::read_log_calib(cfg.pod.camera.substr(4) + "/calib.yml", calib))
+    if (std::string why = config::memory_ceiling_problem(cfg, calib.calib.width, calib.calib.height); !why.empty()) {
+      error = "configuration: " + why;
+      return refuse();
+    }
   if (f.print_config) std::fprintf(stderr, "%s", config::describe_pod_config(cfg).c_str());
   o = options_from_config(cfg);
   o.loops = f.loops;

@@ -79,5 +79,45 @@ TEST(Validate, FieldRangesOfConfigsBuiltInCode) {
   }
 }
 
+// Issue 14: capacities that passed validation (a 6 GB map cache, a huge journal) ended in an uncaught
+// std::bad_alloc at init. Against pod.memory_ceiling_mb they are refused first, with the figures.
+TEST(Validate, Issue14CapacitiesBeyondTheMemoryCeilingAreRefusedWithTheFigures) {
+  PodConfig cfg;
+  std::string error;
+  ASSERT_TRUE(apply_override("map.cache_nodes=25000", cfg, error)) << error;  // 25000 x 2700 landmarks
+  const PodMemoryBudget b = pod_memory_budget(cfg);
+  ASSERT_GT(b.map_cache, 6e9);  // a 6 GB map cache
+  const std::string all = joined(validate_pod_config(cfg));
+  EXPECT_NE(all.find("pod.memory_ceiling_mb: the capacities need " + std::to_string(b.total()) + " bytes"),
+            std::string::npos)
+      << all;
+  EXPECT_NE(all.find("more than the ceiling of 512 MiB"), std::string::npos) << all;
+  EXPECT_NE(all.find("map cache " + std::to_string(b.map_cache)), std::string::npos) << all;
+  // The ceiling decides, not a fixed limit: raised, the same capacities validate.
+  ASSERT_TRUE(apply_override("pod.memory_ceiling_mb=16384", cfg, error)) << error;
+  EXPECT_EQ(joined(validate_pod_config(cfg)), "");
+
+  PodConfig journal;
+  for (const char* o : {"journal.path=/data/j.journal", "journal.max_pending_experiences=1024",
+                        "journal.max_landmarks_per_experience=67108864"})
+    ASSERT_TRUE(apply_override(o, journal, error)) << error;
+  const std::string j = joined(validate_pod_config(journal));
+  EXPECT_NE(j.find("journal " + std::to_string(pod_memory_budget(journal).journal)), std::string::npos) << j;
+  // Without a journal file the journal allocates nothing, and the same capacities cost nothing.
+  ASSERT_TRUE(apply_override("journal.path=", journal, error)) << error;
+  EXPECT_EQ(joined(validate_pod_config(journal)), "");
+}
+
+TEST(Validate, TheDefaultsFitTheCeilingWithACameraToo) {
+  PodConfig cfg;
+  EXPECT_EQ(memory_ceiling_problem(cfg, 1241, 376), "");
+  EXPECT_EQ(memory_ceiling_problem(cfg, 1920, 1080), "");
+  std::string error;
+  ASSERT_TRUE(apply_override("pod.memory_ceiling_mb=64", cfg, error)) << error;
+  const std::string why = memory_ceiling_problem(cfg, 1241, 376);
+  EXPECT_NE(why.find("with 1241x376 images, more than the ceiling of 64 MiB"), std::string::npos) << why;
+  EXPECT_NE(why.find("vo "), std::string::npos) << why;
+}
+
 }  // namespace
 }  // namespace dub4::config

@@ -157,5 +157,48 @@ TEST(PromptExit, Issue14ALowStatusRateDoesNotDelayExit) {
   EXPECT_GE(heartbeats(candump).status, 2) << "one when the heartbeat starts, one as the pod stops";
 }
 
+// Issue 14: a 6 GB map cache passed validation and ended in an uncaught std::bad_alloc at init.
+// Against the memory ceiling it is refused before anything is allocated, with the figures.
+TEST(MemoryCeiling, Issue14A6GbMapCacheIsRefusedByValidation) {
+  Scratch s;
+  test::write_test_log(s.path("log"), 1, 3, false);
+  const std::string candump = s.path("can.log");
+  const PodRun r = run_pod(s, "--can candump:'" + candump + "' --set map.cache_nodes=25000 --no-mlock --map m.dub4map"
+                           " --camera log:'" + s.path("log") + "'");
+  EXPECT_EQ(r.rc, 5) << r.err;
+  EXPECT_NE(r.err.find("pod.memory_ceiling_mb: the capacities need"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("more than the ceiling of 512 MiB: map cache 65"), std::string::npos) << r.err;
+  EXPECT_GE(heartbeats(candump).refused, 1);
+}
+
+// With the ceiling raised past what the system has, the allocation at init fails: a named error with
+// the figure and the FAULT heartbeat, never an abort. (Address space limited with ulimit -v, which
+// the sanitizers' shadow memory does not survive: skipped under them.)
+TEST(MemoryCeiling, Issue14AnAllocationThatFailsAtInitIsANamedError) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "ulimit -v and sanitizer shadow memory do not mix";
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+  GTEST_SKIP() << "ulimit -v and sanitizer shadow memory do not mix";
+#endif
+#endif
+  Scratch s;
+  test::write_test_log(s.path("log"), 1, 3, false);
+  const std::string candump = s.path("can.log"), err = s.path("stderr.txt");
+  const std::string cmd = "ulimit -v 1000000; exec '" DUB4_POD_TOOL "' run --can candump:'" + candump +
+                          "' --set map.cache_nodes=25000 --set pod.memory_ceiling_mb=1048576 --no-mlock"
+                          " --map m.dub4map --camera log:'" + s.path("log") + "' 2>'" + err + "'";
+  const int status = std::system(("timeout 20 sh -c \"" + cmd + "\"").c_str());
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal";
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string text = read_file(err);
+  EXPECT_NE(text.find("out of memory at init allocating the frame pipeline (map cache, localiser, VO, cues) (65"),
+            std::string::npos)
+      << text;
+  const Heartbeats h = heartbeats(candump);
+  EXPECT_GE(h.status, 1);
+  EXPECT_EQ(h.refused, h.status);
+}
+
 }  // namespace
 }  // namespace dub4
