@@ -174,11 +174,13 @@ target_compile_definitions(test_cli PRIVATE
 add_dependencies(test_cli dub4-sim dub4-import dub4-vo dub4-map dub4-eval dub4 dub4-place)
 
 # Issue 14, the pod's refusals end to end: `dub4 run` with a configuration or calibration it refuses
-# exits with the reason and sends its FAULT heartbeat on the candump backend meanwhile.
+# exits with the reason and sends its FAULT heartbeat on the candump backend meanwhile; dub4-vo and
+# dub4-map build refuse the YAML that hung them.
 dub4_test(test_hardening hardening/test_refused_config.cpp)
 target_link_libraries(test_hardening PRIVATE dub4_can dub4_can_messages dub4_hal)
-target_compile_definitions(test_hardening PRIVATE DUB4_POD_TOOL="${DUB4_PATH}")
-add_dependencies(test_hardening dub4)
+target_compile_definitions(test_hardening PRIVATE DUB4_POD_TOOL="${DUB4_PATH}" DUB4_VO_TOOL="${DUB4_VO_PATH}"
+                           DUB4_MAP_TOOL="${DUB4_MAP_PATH}")
+add_dependencies(test_hardening dub4 dub4-vo dub4-map)
 
 # The progress reporter of the host tools (tools/common/progress.h).
 dub4_test(test_progress tools/test_progress.cpp)

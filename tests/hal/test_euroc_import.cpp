@@ -257,5 +257,22 @@ TEST(EurocImport, BadInputsAreErrorsNamingTheFile) {
   }
 }
 
+// Issue 14: YAML that hung (52 bytes), aborted (16 bytes) or overflowed the stack of OpenCV's reader,
+// as sensor.yaml: an error naming the file and the line, and no log.
+TEST(EurocImport, Issue14SensorYamlThatHungOrCrashedTheReaderIsRefused) {
+  const std::string cases[] = {"%YAML:1.0\n a:d\n :", "%YAML:1.0\n!!binary ., 15., 20., 25., 30., 35., 40. ]\n",
+                               "%YAML:1.0\n---\nT_BS: " + std::string(40000, '[') + "\n"};
+  for (const std::string& text : cases) {
+    MiniEuroc e;
+    write_text(e.mav0 + "/cam0/sensor.yaml", text);
+    const hal::Status s = e.run();
+    EXPECT_TRUE(fails_with(s, {"mav0/cam0/sensor.yaml"})) << text.substr(0, 40);
+    EXPECT_TRUE(std::string(s.message).find("line ") != std::string::npos ||
+                std::string(s.message).find("not a YAML map") != std::string::npos)
+        << s.message;
+    EXPECT_TRUE(e.no_output());
+  }
+}
+
 }  // namespace
 }  // namespace dub4

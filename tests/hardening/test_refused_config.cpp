@@ -200,5 +200,30 @@ TEST(MemoryCeiling, Issue14AnAllocationThatFailsAtInitIsANamedError) {
   EXPECT_EQ(h.refused, h.status);
 }
 
+// Issue 14: the same YAML as a log's calib.yml or meta.yml hung dub4-vo and dub4-map build. Each
+// now ends at once with the file and the line.
+TEST(HostTools, Issue14DubVoAndMapBuildRefuseTheYamlThatHungThem) {
+  for (const char* file : {"calib.yml", "meta.yml"}) {
+    for (const std::string& text : {kCases[0], kCases[1], kCases[2]}) {
+      Scratch s;
+      test::write_test_log(s.path("log"), 2, 3, false);
+      s.write(std::string("log/") + file, text);
+      const std::string err = s.path("stderr.txt");
+      for (const std::string& cmd : {"'" DUB4_VO_TOOL "' '" + s.path("log") + "'",
+                                     "'" DUB4_MAP_TOOL "' build '" + s.path("log") + "' --map '" + s.path("m.db") + "'"}) {
+        const auto start = std::chrono::steady_clock::now();
+        const int status = std::system(("timeout 20 " + cmd + " >/dev/null 2>'" + err + "'").c_str());
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        ASSERT_TRUE(WIFEXITED(status)) << cmd;
+        EXPECT_NE(WEXITSTATUS(status), 0) << cmd;
+        EXPECT_NE(WEXITSTATUS(status), 124) << "timed out: " << cmd;
+        EXPECT_LT(seconds, 5) << cmd;
+        const std::string text_err = read_file(err);
+        EXPECT_NE(text_err.find(std::string("log/") + file), std::string::npos) << cmd << ": " << text_err;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dub4
