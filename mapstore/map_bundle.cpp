@@ -322,47 +322,55 @@ BundleStatus MapBundle::verify_sections(std::uint64_t size) {
   offsets_ = reinterpret_cast<const std::uint32_t*>(p + h.graph_offset);
   edges_ = reinterpret_cast<const GraphEdge*>(p + h.graph_offset + (std::uint64_t(h.node_count) + 1) * 4);
   paths_ = reinterpret_cast<const bundle::PathEdge*>(p + h.path_offset);
-  if (crc32(table_, table_end - h.node_table_offset) != h.node_table_crc)
-    return status(BundleError::Checksum, "node table checksum mismatch");
-  if (crc32(offsets_, graph_end - h.graph_offset) != h.graph_crc) return status(BundleError::Checksum, "graph checksum mismatch");
-  if (crc32(paths_, path_end - h.path_offset) != h.path_crc) return status(BundleError::Checksum, "path memory checksum mismatch");
-  if (has_places) {
-    const auto* vocab = reinterpret_cast<const VocabNode*>(p + place.vocabulary);
-    const auto* tree = reinterpret_cast<const ChowLiuNode*>(p + place.tree);
-    const auto* place_begin = reinterpret_cast<const std::uint32_t*>(p + place.place_begin);
-    const auto* word_begin = reinterpret_cast<const std::uint32_t*>(p + place.word_begin);
-    if (crc32(vocab, h.vocabulary_bytes) != h.vocabulary_crc) return status(BundleError::Checksum, "vocabulary checksum mismatch");
-    if (crc32(tree, h.tree_bytes) != h.tree_crc) return status(BundleError::Checksum, "Chow-Liu tree checksum mismatch");
-    if (crc32(place_begin, h.place_words_bytes) != h.place_words_crc)
-      return status(BundleError::Checksum, "place words checksum mismatch");
-    if (crc32(word_begin, h.inverted_index_bytes) != h.inverted_index_crc)
-      return status(BundleError::Checksum, "inverted index checksum mismatch");
-    const VocabularyView v{vocab, h.vocab_node_count, h.vocab_word_count};
-    const PlaceIndexView x{h.vocab_word_count, h.node_count, tree, place_begin,
-                           reinterpret_cast<const std::uint32_t*>(p + place.place_words), word_begin,
-                           reinterpret_cast<const std::uint32_t*>(p + place.word_places)};
-    if (const char* why = check_vocabulary(v)) return status(BundleError::Corrupt, "vocabulary: %s", why);
-    if (const char* why = check_chow_liu(tree, h.vocab_word_count)) return status(BundleError::Corrupt, "Chow-Liu tree: %s", why);
-    if (const char* why = check_place_index(x)) return status(BundleError::Corrupt, "place index: %s", why);
-    vocabulary_ = v;
-    places_ = x;
-  }
-  for (std::uint32_t n = 0; n < h.node_count; ++n) {
-    const bundle::NodeEntry& e = table_[n];
-    if (e.record_offset < sizeof h || e.record_offset + e.record_bytes > h.node_table_offset ||
-        e.record_bytes < bundle::kRecordFixedBytes ||
-        e.record_bytes > bundle::max_record_bytes(h.max_node_landmarks, h.max_node_patches) ||
-        e.experience >= h.experience_count)
-      return status(BundleError::Corrupt, "node %u: entry out of bounds", n);
-    if (offsets_[n + 1] < offsets_[n]) return status(BundleError::Corrupt, "node %u: graph offsets decrease", n);
-  }
-  if (offsets_[0] != 0 || offsets_[h.node_count] != h.edge_count) return status(BundleError::Corrupt, "graph offsets inconsistent");
-  for (std::uint32_t k = 0; k < h.edge_count; ++k)
-    if (edges_[k].to >= h.node_count || std::uint8_t(edges_[k].kind) > 1 || !finite_edge(edges_[k]))
-      return status(BundleError::Corrupt, "edge %u is malformed", k);
-  for (std::uint32_t k = 0; k < h.path_edge_count; ++k)
-    if (paths_[k].src >= h.node_count || paths_[k].dst >= h.node_count)
-      return status(BundleError::Corrupt, "path edge %u names a node outside the map", k);
+  // The checks read every mapped page: guarded, so a file cut while the pod opens it is a damaged
+  // bundle too, not a SIGBUS.
+  const auto check = [&]() -> BundleStatus {
+    if (crc32(table_, table_end - h.node_table_offset) != h.node_table_crc)
+      return status(BundleError::Checksum, "node table checksum mismatch");
+    if (crc32(offsets_, graph_end - h.graph_offset) != h.graph_crc) return status(BundleError::Checksum, "graph checksum mismatch");
+    if (crc32(paths_, path_end - h.path_offset) != h.path_crc) return status(BundleError::Checksum, "path memory checksum mismatch");
+    if (has_places) {
+      const auto* vocab = reinterpret_cast<const VocabNode*>(p + place.vocabulary);
+      const auto* tree = reinterpret_cast<const ChowLiuNode*>(p + place.tree);
+      const auto* place_begin = reinterpret_cast<const std::uint32_t*>(p + place.place_begin);
+      const auto* word_begin = reinterpret_cast<const std::uint32_t*>(p + place.word_begin);
+      if (crc32(vocab, h.vocabulary_bytes) != h.vocabulary_crc) return status(BundleError::Checksum, "vocabulary checksum mismatch");
+      if (crc32(tree, h.tree_bytes) != h.tree_crc) return status(BundleError::Checksum, "Chow-Liu tree checksum mismatch");
+      if (crc32(place_begin, h.place_words_bytes) != h.place_words_crc)
+        return status(BundleError::Checksum, "place words checksum mismatch");
+      if (crc32(word_begin, h.inverted_index_bytes) != h.inverted_index_crc)
+        return status(BundleError::Checksum, "inverted index checksum mismatch");
+      const VocabularyView v{vocab, h.vocab_node_count, h.vocab_word_count};
+      const PlaceIndexView x{h.vocab_word_count, h.node_count, tree, place_begin,
+                             reinterpret_cast<const std::uint32_t*>(p + place.place_words), word_begin,
+                             reinterpret_cast<const std::uint32_t*>(p + place.word_places)};
+      if (const char* why = check_vocabulary(v)) return status(BundleError::Corrupt, "vocabulary: %s", why);
+      if (const char* why = check_chow_liu(tree, h.vocab_word_count)) return status(BundleError::Corrupt, "Chow-Liu tree: %s", why);
+      if (const char* why = check_place_index(x)) return status(BundleError::Corrupt, "place index: %s", why);
+      vocabulary_ = v;
+      places_ = x;
+    }
+    for (std::uint32_t n = 0; n < h.node_count; ++n) {
+      const bundle::NodeEntry& e = table_[n];
+      if (e.record_offset < sizeof h || e.record_offset + e.record_bytes > h.node_table_offset ||
+          e.record_bytes < bundle::kRecordFixedBytes ||
+          e.record_bytes > bundle::max_record_bytes(h.max_node_landmarks, h.max_node_patches) ||
+          e.experience >= h.experience_count)
+        return status(BundleError::Corrupt, "node %u: entry out of bounds", n);
+      if (offsets_[n + 1] < offsets_[n]) return status(BundleError::Corrupt, "node %u: graph offsets decrease", n);
+    }
+    if (offsets_[0] != 0 || offsets_[h.node_count] != h.edge_count) return status(BundleError::Corrupt, "graph offsets inconsistent");
+    for (std::uint32_t k = 0; k < h.edge_count; ++k)
+      if (edges_[k].to >= h.node_count || std::uint8_t(edges_[k].kind) > 1 || !finite_edge(edges_[k]))
+        return status(BundleError::Corrupt, "edge %u is malformed", k);
+    for (std::uint32_t k = 0; k < h.path_edge_count; ++k)
+      if (paths_[k].src >= h.node_count || paths_[k].dst >= h.node_count)
+        return status(BundleError::Corrupt, "path edge %u names a node outside the map", k);
+    return {};
+  };
+  BundleStatus checked;
+  if (!guarded([&] { checked = check(); })) return damage_;
+  if (!checked) return checked;
   // Checking touched every page; give them back so residency follows what the robot uses.
   release_pages();
   return {};

@@ -90,8 +90,12 @@ mapstore::BundleStatus FramePipeline::open_map(const char* path) {
   PlaceIndexView places;
   if (bundle_.place_recognition(vocabulary, places)) loc_->set_place_recognition(vocabulary, places);
   path_scratch_.clear();
-  for (std::uint32_t k = 0; k < bundle_.path_edge_count(); ++k)
-    path_scratch_.push_back({bundle_.path_edges()[k].path, bundle_.path_edges()[k].src, bundle_.path_edges()[k].dst});
+  path_scratch_.reserve(bundle_.path_edge_count());  // no allocation inside the guard
+  if (!bundle_.guarded([&] {  // the path memory is mapped (MapBundle::guarded)
+        for (std::uint32_t k = 0; k < bundle_.path_edge_count(); ++k)
+          path_scratch_.push_back({bundle_.path_edges()[k].path, bundle_.path_edges()[k].src, bundle_.path_edges()[k].dst});
+      }))
+    return bundle_.damage();
   if (!loc_->path_memory().load(path_scratch_.data(), path_scratch_.size())) {
     st.error = mapstore::BundleError::Capacity;
     std::snprintf(st.message, sizeof st.message, "%s: path memory exceeds the localiser's capacity", path);

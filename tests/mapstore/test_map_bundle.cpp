@@ -897,7 +897,8 @@ TEST(MapBundle, AFileTruncatedUnderTheMappingIsADamagedMapNotASignal) {
 }
 
 // A SIGBUS that is not a guarded read of a bundle's mapping is not swallowed: the process dies of it
-// as it would without the handler.
+// as it would without the handler (under AddressSanitizer, whose handler was there first, ASan
+// reports it and exits 1).
 TEST(MapBundleDeathTest, ASigbusOutsideAGuardStillEndsTheProcess) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   Fixture fx;
@@ -911,5 +912,9 @@ TEST(MapBundleDeathTest, ASigbusOutsideAGuardStillEndsTheProcess) {
         (void)x;
         std::exit(0);
       },
+#ifdef __SANITIZE_ADDRESS__
+      testing::ExitedWithCode(1), "BUS");
+#else
       testing::KilledBySignal(SIGBUS), "");
+#endif
 }
