@@ -186,6 +186,7 @@ void MapBundle::close() {
   damaged_ = false;
   damage_ = BundleStatus{};
   map_offset_ = 0;
+  dev_ = ino_ = 0;
 }
 
 void MapBundle::note_record_fault(std::uint32_t node, const BundleStatus& fault) {
@@ -214,6 +215,11 @@ void MapBundle::note_mapping_fault(const void* address) {
                    "SIGBUS reading the mapped bundle at file offset %llu (%s): the file shrank under the pod (%lld bytes, "
                    "%llu at open); the map is unusable until restart",
                    (unsigned long long)offset, section, now, (unsigned long long)h.file_bytes);
+}
+
+bool MapBundle::replaced_on_disk(const char* path) const {
+  struct stat st {};
+  return is_open() && ::stat(path, &st) == 0 && (std::uint64_t(st.st_dev) != dev_ || std::uint64_t(st.st_ino) != ino_);
 }
 
 bool MapBundle::file_shrank() {
@@ -253,6 +259,7 @@ BundleStatus MapBundle::open(const char* path, std::uint64_t expected_calib_hash
   };
   struct stat st {};
   if (::fstat(fd_, &st) != 0) return fail(status(BundleError::Io, "stat: %s", std::strerror(errno)));
+  dev_ = std::uint64_t(st.st_dev), ino_ = std::uint64_t(st.st_ino);
   const std::uint64_t size = std::uint64_t(st.st_size);
   // Magic and version first: another version's header may be shorter than this one's.
   constexpr std::size_t kIdentity = offsetof(bundle::Header, format_version) + sizeof header_.format_version;

@@ -137,6 +137,9 @@ class MapBundle {
   bool guarded(F&& f);
   bool damaged() const { return damaged_; }
   const BundleStatus& damage() const { return damage_; }
+  // True when `path` now names another file than the one open (a new bundle renamed over it, the map
+  // update protocol): this bundle keeps reading the one it opened. One stat(2); false if it cannot tell.
+  bool replaced_on_disk(const char* path) const;
 
   // Reads and checks every node record (host tools' verify; empties the cache).
   BundleStatus verify_records();
@@ -181,6 +184,7 @@ class MapBundle {
   bool damaged_ = false;
   BundleStatus damage_;
   std::uint64_t map_offset_ = 0;  // file offset of the mapping's first byte
+  std::uint64_t dev_ = 0, ino_ = 0;  // the open file's
   int fd_ = -1;
   void* map_ = nullptr;
   std::size_t map_bytes_ = 0;

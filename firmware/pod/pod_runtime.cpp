@@ -216,6 +216,7 @@ PodReport PodRuntime::run() {
   const auto t0 = Clock::now();
   bool ever_localised = false;
   int bad_run = 0;  // unreadable frames in a row
+  bool map_replaced = false;  // map.path names a new bundle (said once)
   const int n_frames = camera_.frame_count() * std::max(1, opt_.loops);
   for (int k = 0; k < n_frames; ++k) {
     if (opt_.rate_hz > 0) std::this_thread::sleep_until(t0 + k * period);
@@ -246,6 +247,14 @@ PodReport PodRuntime::run() {
     }
     if (k > 0 && i == 0) pipe_->restart(opt_.start_node);  // the replayed log starts over
     frames_done_.store(k + 1);
+    // The map update protocol (docs/HARDENING.md): a new bundle renamed over map.path leaves this
+    // pod on the one it opened, until its next start. Said once; one stat(2) every 16 frames.
+    if (!map_replaced && k % 16 == 15 && pipe_->bundle().is_open() && !pipe_->map_unusable() &&
+        pipe_->bundle().replaced_on_disk(opt_.map_path.c_str())) {
+      map_replaced = true;
+      map_log_.log(now_ns(), "%s now names another bundle (a new map renamed over it): this run keeps the one it "
+                   "opened (revision %u); the new one is used from the next start", opt_.map_path.c_str(), unsigned(map_revision_));
+    }
     const bool faulted = can::PodState(state_.load()) == can::PodState::fault;
     if (faulted) continue;  // no map: nothing to localise against; status keeps saying why
     const pipeline::FrameOutput& f = read ? pipe_->process(as_const(lv), as_const(rv), std::uint64_t(k), clock, t_in)

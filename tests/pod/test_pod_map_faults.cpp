@@ -142,3 +142,35 @@ TEST(PodMapFaults, ABundleTruncatedUnderTheRunningPodIsAMapFaultNotASigbus) {
   EXPECT_GE(fault_beats, 2) << "status goes on, saying FAULT with the map error";
   EXPECT_EQ(hb.back().s.state, can::PodState::fault);
 }
+
+// The map update protocol itself: a new bundle written beside the old one and renamed over it while
+// the pod runs. The pod keeps the inode it opened (no fault, localisation goes on to the end of the
+// drive) and says once that the new map is there for its next start.
+TEST(PodMapFaults, ABundleReplacedByRenameUnderTheRunningPodIsTakenAtTheNextStart) {
+  const auto& w = test::PodWorld::get();
+  ASSERT_TRUE(w.ok);
+  const std::string map = w.dir + "/renamed-live.dub4map";
+  fs::copy_file(w.bundle, map, fs::copy_options::overwrite_existing);
+  pod::PodOptions o = options(map, w.dir + "/renamed-live.candump");
+  pod::PodRuntime pod;
+  ASSERT_TRUE(pod.init(o).ok);
+  std::atomic<bool> renamed{false};
+  std::thread updater([&] {
+    while (pod.frames_done() < 10) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    fs::copy_file(w.bundle, map + ".partial", fs::copy_options::overwrite_existing);  // (dub4-map export: fsync too)
+    fs::rename(map + ".partial", map);
+    renamed = true;
+  });
+  testing::internal::CaptureStderr();
+  const pod::PodReport r = pod.run();
+  const std::string err = testing::internal::GetCapturedStderr();
+  updater.join();
+  ASSERT_TRUE(renamed.load());
+  EXPECT_EQ(pod.map_error(), std::string()) << "a rename is not a fault";
+  EXPECT_FALSE(r.faults & can::kFaultMapError);
+  EXPECT_EQ(r.final_state, can::PodState::tracking);
+  EXPECT_GE(r.localised, r.frames * 9 / 10) << "the pod localises on the map it opened to the end of the drive";
+  EXPECT_NE(err.find(map + " now names another bundle (a new map renamed over it): this run keeps the one it opened"),
+            std::string::npos)
+      << err;
+}
