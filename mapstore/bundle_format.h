@@ -4,6 +4,9 @@
 // memory, one quantised, checksummed record per node (its point landmarks, its reference to a place,
 // and a place's patch detectors), and the place-recognition section (the vocabulary, the Chow–Liu tree
 // and the FAB-MAP place index, read in place). Shared by the host writer and the pod loader.
+// A bundle is never rewritten in place: an update writes a new file, fsyncs and verifies it, and
+// renames it over the old name; a running pod keeps the file it mapped until its next start
+// (docs/HARDENING.md, "The map update protocol"; mapstore/map_bundle.h).
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
