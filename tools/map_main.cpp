@@ -98,15 +98,20 @@ cli::Command build_command(Options& o) {
                      o, "[LOG...]", 0, -1);
 }
 
+// The regions' tiling (mapstore/map_regions.h), for `regions` and `export --region`.
+cli::Flag tile_flag(Options& o) { return cli::value("--tile-m", "M", "the regions' tile side", o.regions.tile_m, 1, 1e6); }
+cli::Flag margin_flag(Options& o) {
+  return cli::value("--margin-m", "M", "nodes of neighbouring tiles this close belong to a region's bundle too",
+                    o.regions.margin_m, 0, 1e6);
+}
+
 cli::Command export_command(Options& o) {
   return with_inputs({"dub4-map export", "",
                       "writes the pod's compressed map bundle (docs/MAP_BUNDLE.md) from a verified host map: the\n"
                       "whole map, or one region of it (dub4-map regions, docs/FLEET.md)",
                       {cli::required(cli::value("--out", "pod.dub4map", "the bundle to write", o.out)),
                        cli::value("--region", "C.IX.IY", "only this region's nodes (dub4-map regions lists them)", o.region),
-                       cli::value("--tile-m", "M", "--region: the tiles' side", o.regions.tile_m, 1, 1e6),
-                       cli::value("--margin-m", "M", "--region: nodes of neighbouring tiles this close come too",
-                                  o.regions.margin_m, 0, 1e6)},
+                       tile_flag(o), margin_flag(o)},
                       nullptr, 0, 0},
                      o, "host.db", 1, 1);
 }
@@ -115,10 +120,7 @@ cli::Command regions_command(Options& o) {
   return with_inputs({"dub4-map regions", "",
                       "lists the map's regions (mapstore/map_regions.h): square tiles of each connected component's\n"
                       "chained node poses; per region its own nodes and, with the margin, what its bundle holds",
-                      {cli::value("--tile-m", "M", "the tiles' side", o.regions.tile_m, 1, 1e6),
-                       cli::value("--margin-m", "M", "nodes of neighbouring tiles this close belong to a region's bundle too",
-                                  o.regions.margin_m, 0, 1e6),
-                       cli::flag("--json", "print one JSON object", o.json)},
+                      {tile_flag(o), margin_flag(o), cli::flag("--json", "print one JSON object", o.json)},
                       nullptr, 0, 0},
                      o, "host.db", 1, 1);
 }
