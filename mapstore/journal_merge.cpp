@@ -243,6 +243,10 @@ bool read_content(sqlite3* db, const std::string& path, Journal& j, MergeReport&
       n.odometry_src = sqlite3_column_int64(st.s, 0);
       if (!read_transform(st.s, 2, n.T_prev_this) || !read_covariance(st.s, 3, n.covariance))
         return corrupt("odometry edge to node " + std::to_string(n.id) + ": bad transform or covariance");
+      // The host map's edge checks (edge_fault), before anything is written: add_edge would refuse it
+      // part way through the merge.
+      if (const char* why = edge_fault(n.T_prev_this, n.covariance))
+        return corrupt("odometry edge to node " + std::to_string(n.id) + ": " + why);
     }
     if (!st.done()) return corrupt(std::string("odometry: ") + sqlite3_errmsg(db));
   }
@@ -260,6 +264,8 @@ bool read_content(sqlite3* db, const std::string& path, Journal& j, MergeReport&
       if (!read_transform(st.s, 4, l.T)) return corrupt(kind + " link of experience " + std::to_string(e->first) + ": bad transform");
       if (j.version >= 3 && !read_covariance(st.s, 5, l.covariance))
         return corrupt(kind + " link of experience " + std::to_string(e->first) + ": bad covariance");
+      if (const char* why = edge_fault(l.T, l.covariance))
+        return corrupt(kind + " link of experience " + std::to_string(e->first) + ": " + why);
     }
     if (!st.done()) return corrupt(std::string("links: ") + sqlite3_errmsg(db));
   }

@@ -3,7 +3,9 @@
 // damaged landmark BLOB, files that are not journals. And an interrupted merge can be completed.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <fstream>
+#include <vector>
 
 #include "tests/journal/journal_fixtures.h"
 
@@ -226,4 +228,52 @@ TEST(JournalMerge, APathEdgeNamingANodeAnExperienceLacksIsRefused) {
   EXPECT_EQ(rep.error, mapstore::MergeError::Corrupt);
   EXPECT_NE(rep.message.find("names node 3 of journal experience"), std::string::npos) << rep.message;
   EXPECT_EQ(counts(host), before);
+}
+
+// Issue 14: an edge the host map would refuse (edge_fault: here a covariance that is not positive
+// semi-definite, or a 1e300 translation) is refused with the journal's other checks, before anything
+// is written; add_edge would otherwise stop the merge part way, after the first experience.
+TEST(JournalMerge, AnEdgeTheHostMapWouldRefuseIsRefusedAndNothingWritten) {
+  const struct {
+    const char* table;
+    const char* column;
+    int index;
+    double value;
+    const char* expect;
+  } cases[] = {{"odometry", "covariance", 14, -0.5, "positive semi-definite"},
+               {"odometry", "transform", 3, 1e300, "translation"},
+               {"links", "transform", 7, 1e300, "translation"}};
+  for (const auto& c : cases) {
+    const std::string host = scratch("edge_host"), j = write_journal("edge");
+    make_host(host);
+    const HostCounts before = counts(host);
+    // The last row's value rewritten in place (a finite double, so only the value checks can tell).
+    {
+      sqlite3* db = nullptr;
+      ASSERT_EQ(sqlite3_open(j.c_str(), &db), SQLITE_OK);
+      const std::string table = c.table, col = c.column;
+      sqlite3_stmt* st = nullptr;
+      ASSERT_EQ(sqlite3_prepare_v2(db, ("SELECT rowid, " + col + " FROM " + table + " ORDER BY rowid DESC LIMIT 1").c_str(), -1,
+                                   &st, nullptr),
+                SQLITE_OK);
+      ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+      const std::int64_t row = sqlite3_column_int64(st, 0);
+      std::vector<double> v(std::size_t(sqlite3_column_bytes(st, 1)) / sizeof(double));
+      std::memcpy(v.data(), sqlite3_column_blob(st, 1), v.size() * sizeof(double));
+      sqlite3_finalize(st);
+      ASSERT_LT(std::size_t(c.index), v.size());
+      v[std::size_t(c.index)] = c.value;
+      ASSERT_EQ(sqlite3_prepare_v2(db, ("UPDATE " + table + " SET " + col + " = ? WHERE rowid = ?").c_str(), -1, &st, nullptr),
+                SQLITE_OK);
+      sqlite3_bind_blob(st, 1, v.data(), int(v.size() * sizeof(double)), SQLITE_TRANSIENT);
+      sqlite3_bind_int64(st, 2, row);
+      EXPECT_EQ(sqlite3_step(st), SQLITE_DONE) << sqlite3_errmsg(db);
+      sqlite3_finalize(st);
+      sqlite3_close(db);
+    }
+    const auto rep = merge(host, j);
+    EXPECT_EQ(rep.error, mapstore::MergeError::Corrupt) << c.table << "." << c.column << ": " << rep.message;
+    EXPECT_NE(rep.message.find(c.expect), std::string::npos) << rep.message;
+    EXPECT_EQ(counts(host), before) << "nothing is merged";
+  }
 }
