@@ -200,6 +200,10 @@ add_dependencies(test_place_tool dub4-place)
 dub4_test(test_simd simd/test_simd.cpp)
 target_link_libraries(test_simd PRIVATE dub4_core)
 
+# The fuzz targets' seed corpora and crash files replayed through their bodies (fuzz/README.md).
+dub4_test(test_fuzz_replay fuzz/test_fuzz_replay.cpp)
+target_link_libraries(test_fuzz_replay PRIVATE dub4_fuzz_targets)
+
 # The fleet pipeline on a real, single-node Slurm (issue 15, docs/FLEET.md): tools/fleet/submit.sh
 # against `dub4-map build`, with one array task killed half-way. Skipped (77) where Slurm cannot start.
 if(NOT CMAKE_CROSSCOMPILING)

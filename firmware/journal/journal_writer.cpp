@@ -176,8 +176,8 @@ hal::Status JournalWriter::open(const std::string& path, const JournalIdentity& 
       "INSERT INTO nodes (experience, sequence, timestamp, landmarks) VALUES (?, ?, ?, ?)",
       "INSERT INTO odometry (src, dst, transform, covariance) VALUES (?, ?, ?, ?)",
       "INSERT INTO links (experience, kind, map_experience, map_sequence, transform, covariance) VALUES (?, ?, ?, ?, ?, ?)",
-      "INSERT INTO path_edges (src_kind, src_experience, src_sequence, dst_kind, dst_experience, dst_sequence, timestamp) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?)",
+      ("INSERT INTO path_edges (src_kind, src_experience, src_sequence, dst_kind, dst_experience, dst_sequence, timestamp) "
+       "VALUES (?, ?, ?, ?, ?, ?, ?)"),
       "BEGIN IMMEDIATE", "COMMIT", "ROLLBACK"};
   sqlite3_stmt** out[] = {&insert_experience_, &insert_node_, &insert_odometry_, &insert_link_, &insert_path_edge_,
                           &begin_, &commit_, &rollback_};

@@ -127,6 +127,11 @@ const char* validate_log_calib(const StereoCalib& calib);
 // times.txt: one time in seconds per line, strictly increasing. Errors name file:line.
 Status read_times(const std::string& path, std::vector<double>& out);
 
+// groundtruth.txt (TUM: t x y z qx qy qz qw per line): one unit-quaternion pose per time of `times`, in
+// order, each line's t equal to its frame's time (within 1e-6). Errors name file:line.
+Status read_groundtruth(const std::string& path, const std::vector<double>& times,
+                        std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& out);
+
 // The frame files of one camera directory: every visible entry is NNNNNN.d4i, .ppm, .pgm or .png, numbered
 // contiguously from 000000; `out` holds their paths in frame order. PNG is an error without `png`.
 Status list_frame_files(const std::string& dir, const ImageDecoder* png, std::vector<std::string>& out);

@@ -25,6 +25,8 @@ int frame_index(const std::string& name) {
   return index;
 }
 
+}  // namespace
+
 Status read_groundtruth(const std::string& path, const std::vector<double>& times,
                         std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& out) {
   out.clear();
@@ -48,6 +50,8 @@ Status read_groundtruth(const std::string& path, const std::vector<double>& time
     return Status::error("%s: %zu poses for %zu frames", path.c_str(), out.size(), times.size());
   return s;
 }
+
+namespace {
 
 // `expected_channels` 0 accepts 1 or 3.
 Status check_shape(const std::string& path, int width, int height, int channels, const StereoCalib& calib,
