@@ -99,3 +99,7 @@ target_link_libraries(bench_place PRIVATE dub4_core dub4_warnings)
 add_executable(bench_memory_budget bench_memory_budget.cpp)
 target_link_libraries(bench_memory_budget PRIVATE dub4_pod_config dub4_warnings)
 target_compile_definitions(bench_memory_budget PRIVATE DUB4_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# bench/soak.sh's allocation counter, LD_PRELOADed into the pod (bench/alloc_probe.c).
+add_library(dub4_alloc_probe SHARED alloc_probe.c)
+set_target_properties(dub4_alloc_probe PROPERTIES OUTPUT_NAME dub4_alloc_probe)
