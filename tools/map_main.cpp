@@ -541,10 +541,11 @@ int info(const std::string& path, bool json) {
   std::int64_t total = 0;
   for (const auto& [name, bytes] : sizes) total += bytes;
   if (json) {
-    std::printf("{\"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, \"patch_detectors\": %lld, "
-                "\"patch_places\": %zu, \"vocabulary_words\": %u, \"bytes\": %lld, \"bytes_by_table\": {",
-                exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors, places.size(),
-                vocabulary.vocabulary.word_count, (long long)total);
+    std::printf("{\"schema_version\": %d, \"experiences\": %zu, \"nodes\": %zu, \"edges\": %zu, \"landmarks\": %zu, "
+                "\"patch_detectors\": %lld, \"patch_places\": %zu, \"vocabulary_words\": %u, \"bytes\": %lld, "
+                "\"bytes_by_table\": {",
+                db.schema_version(), exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks,
+                (long long)patch_detectors, places.size(), vocabulary.vocabulary.word_count, (long long)total);
     for (std::size_t i = 0; i < sizes.size(); ++i)
       std::printf("%s\"%s\": %lld", i ? ", " : "", sizes[i].first.c_str(), (long long)sizes[i].second);
     std::printf("}}\n");
@@ -552,6 +553,9 @@ int info(const std::string& path, bool json) {
     std::printf("%s: %zu experiences, %zu nodes, %zu edges, %zu landmarks, %lld patch detectors at %zu places, %lld bytes\n",
                 path.c_str(), exps.size(), g.node_ids.size(), g.edges.size() / 2, landmarks, (long long)patch_detectors,
                 places.size(), (long long)total);
+    if (const int v = db.schema_version(); v < dub4::mapstore::kSchemaVersion)
+      std::printf("  schema %d, older than this build's %d: read as it is (the next dub4-map build or merge migrates it)\n", v,
+                  dub4::mapstore::kSchemaVersion);
     if (has_vocabulary)
       std::printf("  vocabulary: %u words; %s\n", vocabulary.vocabulary.word_count, vocabulary.provenance.c_str());
     else

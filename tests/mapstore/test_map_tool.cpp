@@ -560,3 +560,22 @@ TEST(MapToolHardening, BuildRefusesAnExperienceVoBarelyTrackedAndWarnsOfFailures
   for (const auto& p : {log, blank}) fs::remove_all(p);
   fs::remove(db);
 }
+
+// A map of an older schema is read as it is by info and verify (read-only: not migrated), which say so.
+TEST(MapToolHardening, InfoAndVerifyReadAnOlderSchemaAsItIsAndSaySo) {
+  const std::string tool = DUB4_MAP_TOOL;
+  const std::string db = scratch("schema4.db");
+  small_map(db, 5);
+  sql(db, "ALTER TABLE edges DROP COLUMN crc; PRAGMA user_version = 4;");
+  const std::string before = bytes_of(db);
+  std::string text;
+  ASSERT_EQ(run_capture(tool + " verify " + db, text), 0) << text;
+  EXPECT_NE(text.find("note: schema 4, older than this build's"), std::string::npos) << text;
+  ASSERT_EQ(run_capture(tool + " info " + db, text), 0) << text;
+  EXPECT_NE(text.find("5 nodes, 4 edges"), std::string::npos) << text;
+  EXPECT_NE(text.find("schema 4, older"), std::string::npos) << text;
+  ASSERT_EQ(run_capture(tool + " info " + db + " --json", text), 0) << text;
+  EXPECT_NE(text.find("\"schema_version\": 4"), std::string::npos) << text;
+  EXPECT_EQ(bytes_of(db), before) << "a read-only command migrated the map";
+  fs::remove(db);
+}
