@@ -1,5 +1,6 @@
 #include "mapstore/bundle_writer.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -180,6 +181,19 @@ Result BundleWriter::finish(const std::vector<std::uint32_t>& offsets, const std
     std::remove(partial_.c_str());
     return Result::error(msg);
   }
+  // The rename is durable only once the directory entry is on disk: fsync the directory, so that a
+  // power cut after the export returns cannot bring the old bundle back under the name.
+  const std::size_t slash = path_.find_last_of('/');
+  std::string dir = slash == std::string::npos ? std::string(".") : slash == 0 ? std::string("/") : path_.substr(0, slash);
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    std::string msg = path_;
+    msg.append(": written and renamed, but its directory ").append(dir).append(" could not be synced (");
+    msg.append(std::strerror(errno)).append("): a power cut now could lose the update");
+    if (fd >= 0) ::close(fd);
+    return Result::error(msg);
+  }
+  ::close(fd);
   return {};
 }
 
