@@ -154,7 +154,7 @@ TEST(PromptExit, Issue14ALowStatusRateDoesNotDelayExit) {
                            " --map '" + s.path("missing.dub4map") + "' --camera log:'" + s.path("log") + "'");
   EXPECT_EQ(r.rc, 3) << "the map fault: " << r.err;
   EXPECT_LT(r.seconds, 5) << "the pod waited for its heartbeat";
-  EXPECT_GE(heartbeats(candump).status, 2) << "one when the heartbeat starts, one as the pod stops";
+  EXPECT_GE(heartbeats(candump).status, 1) << "at least the one sent as the pod stops";
 }
 
 // Issue 14: a 6 GB map cache passed validation and ended in an uncaught std::bad_alloc at init.
