@@ -116,7 +116,7 @@ TEST(BadConfigFile, Issue14YamlThatHungOrCrashedTheReaderIsRefused) {
     EXPECT_FALSE(parse_pod_config_text(text, "mem", cfg, error));
     EXPECT_EQ(error.rfind("mem: ", 0), 0u) << error;
   }
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));  // native: 0.2 s; a hang never ends
   PodConfig cfg;
   std::string error;
   const std::string big = dir.write("big.yml", "%YAML:1.0\n---\n" + std::string(std::size_t(5) << 20, '#'));

@@ -187,7 +187,8 @@ TEST(YamlText, Issue14HangInputIsRefused) {
   EXPECT_EQ(doc.root().kind, Kind::scalar);
   EXPECT_EQ(doc.root().tag, "binary");
   EXPECT_NE(refusal("%YAML:1.0\n---\na: !!binary |\n  ZHQ6aQ==\n").find("block scalars"), std::string::npos);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
+  // Bounded generously (the QEMU suite runs 10-40x slower): a hang never ends at all.
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(30));
 }
 
 TEST(YamlText, Issue14DeepNestingIsRefusedWithoutRecursion) {
@@ -301,7 +302,7 @@ TEST(YamlText, PrefixesAndMutationsTerminate) {
       }
     }
   }
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));  // native: 0.15 s
 }
 
 }  // namespace

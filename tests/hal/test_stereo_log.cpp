@@ -147,7 +147,7 @@ TEST(StereoLog, Issue14YamlThatHungOrCrashedTheReaderIsRefused) {
     write_text(dir + "/meta.yml", good_meta);
     ASSERT_TRUE(open_log(dir).ok);
   }
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));  // native: 0.2 s; a hang never ends
   // From memory, as the fuzz targets call them.
   hal::LogCalib calib;
   hal::LogMeta meta;
