@@ -145,7 +145,6 @@ TEST(GuardedMain, Issue14AnyExceptionIsAnErrorAndStatus70NotAnAbort) {
 }
 
 TEST(GuardedMainDeathTest, Issue14AnExceptionInAnotherThreadExits70) {
-  GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(cli::guarded_main("dub4", 0, nullptr, throws_in_a_thread), testing::ExitedWithCode(70),
               "dub4: error: from a worker");
 }
