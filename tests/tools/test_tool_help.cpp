@@ -29,7 +29,7 @@ const std::vector<Tool>& tools() {
       {"dub4-sim", DUB4_SIM_TOOL, {"conditions", "render", "contact-sheet", "network"}, {"tools/sim_main.cpp"}},
       {"dub4-import", DUB4_IMPORT_TOOL, {"kitti", "euroc"}, {"tools/import_main.cpp"}},
       {"dub4-vo", DUB4_VO_TOOL, {""}, {"tools/vo_main.cpp"}},
-      {"dub4-map", DUB4_MAP_TOOL, {"build", "export", "info", "verify", "merge", "vocab"}, {"tools/map_main.cpp"}},
+      {"dub4-map", DUB4_MAP_TOOL, {"build", "export", "info", "verify", "merge", "vocab", "ingest", "close", "dump", "regions"}, {"tools/map_main.cpp"}},
       {"dub4-eval", DUB4_EVAL_TOOL, {""}, {"tools/eval/eval_main.cpp"}},
       {"dub4-place", DUB4_PLACE_TOOL, {"eval", "export"}, {"tools/place/place_main.cpp"}},
       {"dub4", DUB4_POD_TOOL, {"run", "demo", "bench"},
