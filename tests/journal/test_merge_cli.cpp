@@ -52,6 +52,25 @@ TEST(MergeCommand, MergesOnceThenRefusesWithANamedError) {
   ASSERT_EQ(run("verify " + host, out), 0) << out;
 }
 
+// Issue 15: a fleet's night merges many pods' journals in one run, in the order given; run again with
+// --skip-merged (a run cut short), the ones already merged are skipped, not refused.
+TEST(MergeCommand, ManyJournalsInOrderAndSkipMergedForARunAgain) {
+  const std::string host = scratch("cli_many_host"), a = journal_of_one_experience("cli_many_a"),
+                    b = journal_of_one_experience("cli_many_b");
+  make_host(host);
+  std::string out;
+  ASSERT_EQ(run("merge " + a + " --map " + host, out), 0) << out;  // the first, before the run was cut short
+  EXPECT_EQ(run("merge " + a + " " + b + " --map " + host, out), 1) << "without --skip-merged, a refusal";
+  EXPECT_NE(out.find("already merged"), std::string::npos) << out;
+  EXPECT_EQ(counts(host).experiences, 3u);
+  ASSERT_EQ(run("merge " + a + " " + b + " --map " + host + " --skip-merged", out), 0) << out;
+  EXPECT_NE(out.find(a + ": already merged into " + host + ", skipped"), std::string::npos) << out;
+  EXPECT_EQ(counts(host).experiences, 4u) << "b merged";
+  ASSERT_EQ(run("merge " + a + " " + b + " --map " + host + " --skip-merged", out), 0) << out;
+  EXPECT_EQ(counts(host).experiences, 4u) << "nothing merged twice";
+  ASSERT_EQ(run("verify " + host, out), 0) << out;
+}
+
 TEST(MergeCommand, RefusesForeignFilesOtherCamerasAndBadArguments) {
   const std::string host = scratch("cli_host2"), other = scratch("cli_other"), j = journal_of_one_experience("cli2");
   make_host(host);
@@ -67,7 +86,8 @@ TEST(MergeCommand, RefusesForeignFilesOtherCamerasAndBadArguments) {
   EXPECT_EQ(counts(other).experiences, 2u);
   EXPECT_EQ(run("merge " + j, out), 2) << "no --map";
   EXPECT_NE(out.find("--map"), std::string::npos) << out;
-  EXPECT_EQ(run("merge " + j + " " + j + " --map " + host, out), 2) << "two journals";
+  EXPECT_EQ(run("merge " + junk + " " + j + " --map " + host, out), 1) << "many journals: the run stops at the first refused";
+  EXPECT_NE(out.find("not a journal"), std::string::npos) << out;
   EXPECT_EQ(run("merge " + j + " --map " + host + " --calib " + scratch("cli_nocalib"), out), 1) << "no such calib.yml";
   EXPECT_NE(out.find("cli_nocalib"), std::string::npos) << out;
   EXPECT_EQ(run("merge " + j + " --map " + scratch("cli_nomap"), out), 1) << "a map that does not exist";
