@@ -18,6 +18,8 @@ PACKAGES=(
   libjpeg-dev  # host tools only: dub4-place reads JPEG image folders
   chromium  # only for test_eval_report: renders the HTML evaluation report headless
   nodejs    # only for the CAN tests: npm's candied decodes our candump logs with our DBC
+  clang               # scripts/sanitize.sh (CI): the fuzz targets and the ASan/UBSan and TSan builds
+  libclang-rt-14-dev  # clang's libFuzzer and sanitizer runtimes
   munge slurmctld slurmd slurm-client  # only for the fleet test: a single-node Slurm (scripts/slurm-local.sh)
 )
 check_npm=1

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The second README command: builds dub4 and runs the test suite.
-# Exits with ctest's status (and, where the aarch64 run is on, below, with its status if ctest passed).
+# Exits with ctest's status (and, where the aarch64 run or the sanitizer runs are on, below, with the
+# first of their statuses that failed if ctest passed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -35,6 +36,23 @@ if [[ "$cross" == "1" ]]; then
   if [[ $cross_rc -ne 0 ]]; then
     echo "== test: FAILED (aarch64 under QEMU: exit status $cross_rc) ==" >&2
     [[ $rc -ne 0 ]] || rc=$cross_rc
+  fi
+fi
+# The sanitizer runs (scripts/sanitize.sh, issue 14): every fuzz target for a bounded time, a focused
+# suite under ASan + UBSan, the worker pool, journal and pod tests under TSan, in clang builds of their
+# own (build-sanitize, build-tsan). On in CI (CI=true), or with DUB4_SANITIZE=1; DUB4_SANITIZE=0 turns
+# it off (DUB4_SANITIZE=1 also makes scripts/build.sh's native build an ASan + UBSan one).
+sanitize="${DUB4_SANITIZE:-}"
+if [[ -z "$sanitize" && "${CI:-}" == "true" ]]; then
+  sanitize=1
+fi
+if [[ "$sanitize" == "1" ]]; then
+  echo "== test: sanitizers (scripts/sanitize.sh) =="
+  sanitize_rc=0
+  ./scripts/sanitize.sh || sanitize_rc=$?
+  if [[ $sanitize_rc -ne 0 ]]; then
+    echo "== test: FAILED (sanitizers: exit status $sanitize_rc) ==" >&2
+    [[ $rc -ne 0 ]] || rc=$sanitize_rc
   fi
 fi
 exit "$rc"

@@ -4,6 +4,12 @@
 
 // alloc_counter.h replaces malloc, which breaks AddressSanitizer's own allocator: sanitizer builds
 // skip these tests (ASan has its own leak and heap checks there).
+// clang 14 does not define __SANITIZE_ADDRESS__ under ASan; __has_feature says so.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define __SANITIZE_ADDRESS__ 1
+#endif
+#endif
 #if !defined(__SANITIZE_ADDRESS__)
 #include "alloc_counter.h"  // the one translation unit of test_can that includes it
 #define DUB4_COUNTS_ALLOCATIONS 1

@@ -46,6 +46,12 @@ void* counted_alloc(std::size_t n) {
 
 }  // namespace
 
+// clang 14 does not define __SANITIZE_ADDRESS__ under ASan; __has_feature says so.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define __SANITIZE_ADDRESS__ 1
+#endif
+#endif
 #if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
 #define DUB4_COUNT_MALLOC 1
 extern "C" void* __libc_malloc(std::size_t);

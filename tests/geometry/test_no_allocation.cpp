@@ -32,6 +32,12 @@ std::atomic<long> g_eigen_asserts{0};
 #include "core/geometry/ransac_pose.h"
 #include "tests/geometry/synthetic_scene.h"
 
+// clang 14 does not define __SANITIZE_ADDRESS__ under ASan; __has_feature says so.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define __SANITIZE_ADDRESS__ 1
+#endif
+#endif
 #if !defined(__SANITIZE_ADDRESS__)
 // glibc's allocator under its internal names, so the replacements can forward to it.
 extern "C" void* __libc_malloc(std::size_t);
