@@ -288,7 +288,10 @@ Result MapDb::open_mode(const std::string& path, int mode) {
   const int flags = mode == kReadOnly ? SQLITE_OPEN_READONLY
                                       : SQLITE_OPEN_READWRITE | (mode == kCreate ? SQLITE_OPEN_CREATE : 0);
   const auto failed = [this](Result r) {
-    sqlite3_close(db_);
+    // close_v2: a statement of the caller's scope may still be open (the schema probe below); the
+    // connection is then freed when that statement is finalised, instead of sqlite3_close failing
+    // with SQLITE_BUSY and leaking it (found by fuzz_map_db under LeakSanitizer).
+    sqlite3_close_v2(db_);
     db_ = nullptr;
     return r;
   };
