@@ -4,6 +4,7 @@
 // named error.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstring>
@@ -896,6 +897,15 @@ TEST(MapBundle, AFileTruncatedUnderTheMappingIsADamagedMapNotASignal) {
   }
 }
 
+// GCC says AddressSanitizer with __SANITIZE_ADDRESS__, clang 14 only through __has_feature.
+#if defined(__SANITIZE_ADDRESS__)
+#define DUB4_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DUB4_TEST_UNDER_ASAN 1
+#endif
+#endif
+
 // A SIGBUS that is not a guarded read of a bundle's mapping is not swallowed: the process dies of it
 // as it would without the handler (under AddressSanitizer, whose handler was there first, ASan
 // reports it and exits 1).
@@ -912,8 +922,9 @@ TEST(MapBundleDeathTest, ASigbusOutsideAGuardStillEndsTheProcess) {
         (void)x;
         std::exit(0);
       },
-#ifdef __SANITIZE_ADDRESS__
-      testing::ExitedWithCode(1), "BUS");
+#ifdef DUB4_TEST_UNDER_ASAN
+      // ASan reports it, then exits 1 (gcc's default) or aborts (abort_on_error=1, scripts/sanitize.sh).
+      [](int status) { return !(WIFEXITED(status) && WEXITSTATUS(status) == 0); }, "BUS");
 #else
       testing::KilledBySignal(SIGBUS), "");
 #endif
