@@ -910,7 +910,7 @@ TEST(MapBundle, AFileTruncatedUnderTheMappingIsADamagedMapNotASignal) {
 // as it would without the handler (under AddressSanitizer, whose handler was there first, ASan
 // reports it and exits 1).
 TEST(MapBundleDeathTest, ASigbusOutsideAGuardStillEndsTheProcess) {
-  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  GTEST_FLAG_SET(death_test_style, "fast");  // fork, no re-exec: under QEMU a re-exec needs binfmt
   Fixture fx;
   EXPECT_EXIT(
       {
